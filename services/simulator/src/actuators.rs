@@ -1,0 +1,180 @@
+//! Actuators: propeller thrust, stern planes δ_s and rudder δ_r, with the range and slew limits
+//! of the paper's Table 1 enforced inside the plant, whatever the controller sends.
+
+/// Actuator values: thrust (N), stern planes δ_s (rad), rudder δ_r (rad).
+/// Signs: +δ_s pitches the nose down (dive); +δ_r turns the vehicle to port (r < 0).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Actuators {
+    pub thrust: f64,
+    pub delta_s: f64,
+    pub delta_r: f64,
+}
+
+impl Actuators {
+    pub const fn new(thrust: f64, delta_s: f64, delta_r: f64) -> Self {
+        Self { thrust, delta_s, delta_r }
+    }
+
+    /// As the array [thrust, δ_s, δ_r] (the order of the MPC's decision variables).
+    pub fn to_array(self) -> [f64; 3] {
+        [self.thrust, self.delta_s, self.delta_r]
+    }
+
+    pub fn from_array(a: [f64; 3]) -> Self {
+        Self::new(a[0], a[1], a[2])
+    }
+
+    pub fn is_finite(&self) -> bool {
+        self.to_array().iter().all(|v| v.is_finite())
+    }
+}
+
+/// Range and rate limits (Table 1), and the optional thrust lag.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActuatorLimits {
+    /// Thrust range 0 … `thrust_max` (N): 200 N.
+    pub thrust_max: f64,
+    /// Fin range ±`fin_max` (rad): 20°.
+    pub fin_max: f64,
+    /// Fin slew rate ±`fin_rate_max` (rad/s): 5°/s.
+    pub fin_rate_max: f64,
+    /// First-order thrust lag time constant (s); `None` (default) is an instantaneous thrust.
+    pub thrust_lag_s: Option<f64>,
+}
+
+impl Default for ActuatorLimits {
+    fn default() -> Self {
+        Self {
+            thrust_max: 200.0,
+            fin_max: 20f64.to_radians(),
+            fin_rate_max: 5f64.to_radians(),
+            thrust_lag_s: None,
+        }
+    }
+}
+
+impl ActuatorLimits {
+    /// The command clamped to the actuator ranges. A non-finite command component is replaced
+    /// by the value `hold` already has: the plant never takes a NaN from outside.
+    pub fn clamp(&self, command: Actuators, hold: Actuators) -> Actuators {
+        let pick = |c: f64, h: f64| if c.is_finite() { c } else { h };
+        Actuators {
+            thrust: pick(command.thrust, hold.thrust).clamp(0.0, self.thrust_max),
+            delta_s: pick(command.delta_s, hold.delta_s).clamp(-self.fin_max, self.fin_max),
+            delta_r: pick(command.delta_r, hold.delta_r).clamp(-self.fin_max, self.fin_max),
+        }
+    }
+}
+
+/// The actuators' motion during one control period: the command is held for the whole
+/// period and each fin moves toward it at the slew limit,
+/// δ(τ) = δ0 + sgn(δc − δ0) · min(δ̇_max τ, |δc − δ0|),
+/// a continuous function of the time τ since the period began, so the integrator may evaluate it
+/// at any stage time and the result does not depend on the sub-step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ActuatorRamp {
+    start: Actuators,
+    target: Actuators,
+    fin_rate_max: f64,
+    thrust_lag_s: Option<f64>,
+}
+
+impl ActuatorRamp {
+    /// A period that starts with the actuators at `start` and the (unclamped) `command`.
+    pub fn new(limits: &ActuatorLimits, start: Actuators, command: Actuators) -> Self {
+        Self {
+            start,
+            target: limits.clamp(command, start),
+            fin_rate_max: limits.fin_rate_max,
+            thrust_lag_s: limits.thrust_lag_s,
+        }
+    }
+
+    /// The clamped command this period drives toward.
+    pub fn target(&self) -> Actuators {
+        self.target
+    }
+
+    /// The actuator values `tau` seconds after the period began.
+    pub fn at(&self, tau: f64) -> Actuators {
+        let slew = |d0: f64, dc: f64| {
+            let gap = dc - d0;
+            d0 + gap.signum() * (self.fin_rate_max * tau).min(gap.abs())
+        };
+        let thrust = match self.thrust_lag_s {
+            Some(lag) if lag > 0.0 => {
+                self.target.thrust + (self.start.thrust - self.target.thrust) * (-tau / lag).exp()
+            }
+            _ => self.target.thrust,
+        };
+        Actuators {
+            thrust,
+            delta_s: slew(self.start.delta_s, self.target.delta_s),
+            delta_r: slew(self.start.delta_r, self.target.delta_r),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_steps(limits: &ActuatorLimits, command: Actuators, periods: usize) -> Actuators {
+        let mut a = Actuators::default();
+        for _ in 0..periods {
+            a = ActuatorRamp::new(limits, a, command).at(0.05);
+        }
+        a
+    }
+
+    #[test]
+    fn rudder_step_slews_at_five_degrees_per_second() {
+        let limits = ActuatorLimits::default();
+        let cmd = Actuators::new(0.0, 0.0, 20f64.to_radians());
+        let after_1s = run_steps(&limits, cmd, 20).delta_r.to_degrees();
+        assert!((after_1s - 5.0).abs() < 1e-9, "{after_1s}");
+        let before_4s = run_steps(&limits, cmd, 79).delta_r.to_degrees();
+        assert!(before_4s < 20.0 - 0.2, "reached {before_4s} before 4 s");
+        let at_4s = run_steps(&limits, cmd, 80).delta_r.to_degrees();
+        assert!((at_4s - 20.0).abs() < 1e-9, "{at_4s}");
+    }
+
+    #[test]
+    fn commands_are_clamped_to_range() {
+        let limits = ActuatorLimits::default();
+        let a = run_steps(&limits, Actuators::new(500.0, -30f64.to_radians(), 30f64.to_radians()), 200);
+        assert_eq!(a.thrust, 200.0);
+        assert!((a.delta_s.to_degrees() + 20.0).abs() < 1e-12);
+        assert!((a.delta_r.to_degrees() - 20.0).abs() < 1e-12);
+        let b = run_steps(&limits, Actuators::new(-5.0, 0.0, 0.0), 1);
+        assert_eq!(b.thrust, 0.0);
+    }
+
+    #[test]
+    fn non_finite_command_holds_current_value() {
+        let limits = ActuatorLimits::default();
+        let start = Actuators::new(10.0, 0.01, -0.02);
+        let ramp = ActuatorRamp::new(&limits, start, Actuators::new(f64::NAN, f64::INFINITY, 0.1));
+        assert_eq!(ramp.target().thrust, 10.0);
+        assert_eq!(ramp.target().delta_s, 0.01);
+        assert!(ramp.at(0.05).is_finite());
+    }
+
+    #[test]
+    fn ramp_is_continuous_and_exact_at_target() {
+        let limits = ActuatorLimits::default();
+        let ramp = ActuatorRamp::new(&limits, Actuators::default(), Actuators::new(5.0, 0.001, -0.001));
+        // 0.001 rad is reached after 0.001 / (5°/s) ≈ 11.5 ms and then held.
+        assert_eq!(ramp.at(0.05).delta_s, 0.001);
+        assert_eq!(ramp.at(0.05).delta_r, -0.001);
+        assert!((ramp.at(0.005).delta_s - limits.fin_rate_max * 0.005).abs() < 1e-15);
+    }
+
+    #[test]
+    fn thrust_lag_is_first_order() {
+        let limits = ActuatorLimits { thrust_lag_s: Some(0.5), ..Default::default() };
+        let ramp = ActuatorRamp::new(&limits, Actuators::default(), Actuators::new(100.0, 0.0, 0.0));
+        let t = ramp.at(0.5).thrust;
+        assert!((t - 100.0 * (1.0 - (-1f64).exp())).abs() < 1e-12);
+    }
+}
