@@ -12,6 +12,7 @@ pub mod kinematics;
 pub mod params;
 pub mod plant;
 pub mod sensor;
+pub mod simulator;
 
 pub use actuators::{ActuatorLimits, ActuatorRamp, Actuators};
 pub use current::{ConstantCurrent, CurrentField, NoCurrent, Vortex};
@@ -19,3 +20,4 @@ pub use dynamics::{Remus100, State};
 pub use params::{PropTorque, Remus100Params};
 pub use plant::{Plant, PlantConfig};
 pub use sensor::{Sensor, SensorNoise};
+pub use simulator::{Measurement, Simulator, Truth};

@@ -1,0 +1,187 @@
+//! Observer → MPC: the estimated state and disturbance.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::validate::{
+    check_flags, check_values, SampleError, DISTURBANCE, EARTH_VELOCITY, POSE_BOUNDS,
+};
+use crate::{header_accessors, Header, Sample};
+
+/// Which observer produced an [`Estimate`]; stored in [`Estimate::kind`].
+#[repr(u32)]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum ObserverKind {
+    /// No observer.
+    None = 0,
+    /// Linear extended state observer.
+    Leso = 1,
+    /// Finite-time extended state observer.
+    Fteso = 2,
+}
+
+impl TryFrom<u32> for ObserverKind {
+    type Error = SampleError;
+
+    fn try_from(value: u32) -> Result<Self, SampleError> {
+        match value {
+            0 => Ok(Self::None),
+            1 => Ok(Self::Leso),
+            2 => Ok(Self::Fteso),
+            _ => Err(SampleError::UnknownVariant {
+                enum_name: "ObserverKind",
+                value,
+            }),
+        }
+    }
+}
+
+/// The observer's estimate for cycle `k`.
+///
+/// All per-DOF arrays are ordered (x, y, z, phi, theta, psi) in the NED
+/// earth frame. `z1`, `z2`, `z3` are the observer's complete state, so a
+/// newly started observer (next `header.generation`) can take over from it
+/// without a transient.
+#[repr(C)]
+#[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("eddy::v1::Estimate")]
+pub struct Estimate {
+    pub header: Header,
+    /// [`ObserverKind`] as `u32`.
+    pub kind: u32,
+    /// No bits are defined in this layout version; always 0.
+    pub flags: u32,
+    /// Estimated pose eta: m and rad.
+    pub z1: [f64; 6],
+    /// Estimated earth-frame velocity d(eta)/dt: m/s and rad/s.
+    pub z2: [f64; 6],
+    /// Estimated lumped disturbance as an earth-frame acceleration:
+    /// m/s² and rad/s².
+    pub z3: [f64; 6],
+    /// Disturbance handed to the MPC: `z3`, possibly low-pass filtered.
+    pub d_hat: [f64; 6],
+    /// State of that low-pass filter.
+    pub d_hat_filter: [f64; 6],
+    /// Number of measurements this observer has rejected so far.
+    pub rejected_inputs: u64,
+}
+
+impl Estimate {
+    /// No flag bits are defined in this layout version.
+    const DEFINED_FLAGS: u32 = 0;
+
+    /// The observer that produced this estimate.
+    pub fn observer_kind(&self) -> Result<ObserverKind, SampleError> {
+        ObserverKind::try_from(self.kind)
+    }
+}
+
+impl Sample for Estimate {
+    const SERVICE: &'static str = "estimate";
+
+    header_accessors!();
+
+    fn validate(&self) -> Result<(), SampleError> {
+        self.header.validate()?;
+        self.observer_kind()?;
+        check_flags("flags", self.flags, Self::DEFINED_FLAGS)?;
+        check_values("z1", &self.z1, &POSE_BOUNDS)?;
+        check_values("z2", &self.z2, &[EARTH_VELOCITY; 6])?;
+        check_values("z3", &self.z3, &[DISTURBANCE; 6])?;
+        check_values("d_hat", &self.d_hat, &[DISTURBANCE; 6])?;
+        check_values("d_hat_filter", &self.d_hat_filter, &[DISTURBANCE; 6])
+    }
+}
+
+const _: () = assert!(size_of::<Estimate>() == 328 && align_of::<Estimate>() == 8);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::{assert_rejects_bad_values, assert_rejects_foreign_version};
+    use core::mem::offset_of;
+
+    fn good() -> Estimate {
+        Estimate {
+            header: Header {
+                seq: 3,
+                sim_time_s: 0.3,
+                generation: 2,
+                ..Header::default()
+            },
+            kind: ObserverKind::Fteso as u32,
+            flags: 0,
+            z1: [10.0, -5.0, 30.0, 0.05, -0.1, 7.0],
+            z2: [1.5, 0.1, -0.05, 0.01, 0.02, -0.03],
+            z3: [0.2, -0.1, 0.05, 0.0, 0.01, -0.02],
+            d_hat: [0.19, -0.1, 0.05, 0.0, 0.01, -0.02],
+            d_hat_filter: [0.19, -0.1, 0.05, 0.0, 0.01, -0.02],
+            rejected_inputs: 1,
+        }
+    }
+
+    #[test]
+    fn layout() {
+        assert_eq!(offset_of!(Estimate, header), 0);
+        assert_eq!(offset_of!(Estimate, kind), 72);
+        assert_eq!(offset_of!(Estimate, flags), 76);
+        assert_eq!(offset_of!(Estimate, z1), 80);
+        assert_eq!(offset_of!(Estimate, z2), 128);
+        assert_eq!(offset_of!(Estimate, z3), 176);
+        assert_eq!(offset_of!(Estimate, d_hat), 224);
+        assert_eq!(offset_of!(Estimate, d_hat_filter), 272);
+        assert_eq!(offset_of!(Estimate, rejected_inputs), 320);
+        assert_eq!(size_of::<Estimate>(), 328);
+    }
+
+    #[test]
+    fn good_sample_passes() {
+        assert_eq!(good().validate(), Ok(()));
+        assert_eq!(Estimate::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn every_value_is_checked() {
+        assert_rejects_bad_values(
+            good(),
+            &[
+                ("sim_time_s", |e| {
+                    core::slice::from_mut(&mut e.header.sim_time_s)
+                }),
+                ("z1", |e| &mut e.z1),
+                ("z2", |e| &mut e.z2),
+                ("z3", |e| &mut e.z3),
+                ("d_hat", |e| &mut e.d_hat),
+                ("d_hat_filter", |e| &mut e.d_hat_filter),
+            ],
+        );
+    }
+
+    #[test]
+    fn foreign_version_is_rejected() {
+        assert_rejects_foreign_version(good());
+    }
+
+    #[test]
+    fn observer_kind_round_trips_and_rejects_unknown() {
+        for kind in [ObserverKind::None, ObserverKind::Leso, ObserverKind::Fteso] {
+            assert_eq!(ObserverKind::try_from(kind as u32), Ok(kind));
+        }
+        let e = Estimate { kind: 3, ..good() };
+        assert_eq!(
+            e.validate(),
+            Err(SampleError::UnknownVariant {
+                enum_name: "ObserverKind",
+                value: 3
+            })
+        );
+    }
+
+    #[test]
+    fn undefined_flags_are_rejected() {
+        let e = Estimate { flags: 1, ..good() };
+        assert!(matches!(
+            e.validate(),
+            Err(SampleError::UnknownFlags { .. })
+        ));
+    }
+}

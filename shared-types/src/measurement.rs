@@ -1,0 +1,141 @@
+//! Simulator → observer and MPC: the measured vehicle state.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::validate::{
+    check_flags, check_values, SampleError, ACTUATOR_BOUNDS, BODY_VELOCITY_BOUNDS, POSE_BOUNDS,
+};
+use crate::{header_accessors, Header, Sample};
+
+/// The vehicle state measured by the simulator at cycle `k`.
+#[repr(C)]
+#[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("eddy::v1::Measurement")]
+pub struct Measurement {
+    pub header: Header,
+    /// Pose eta = (x, y, z, phi, theta, psi) in NED: m, m, m (positive
+    /// down), rad, rad, rad. psi may be unwrapped.
+    pub eta: [f64; 6],
+    /// Body-frame velocity nu = (u, v, w, p, q, r): m/s and rad/s.
+    pub nu: [f64; 6],
+    /// Actuators actually standing at the sample time: thrust (N), stern
+    /// plane delta_s (rad), rudder delta_r (rad).
+    pub actuators: [f64; 3],
+    /// Bit set of [`Measurement::FAILSAFE`].
+    pub flags: u32,
+    /// Always 0; keeps the layout free of implicit padding.
+    pub reserved: u32,
+}
+
+impl Measurement {
+    /// The simulator is holding/zeroing the actuators because commands from
+    /// the MPC are missing.
+    pub const FAILSAFE: u32 = 1 << 0;
+}
+
+impl Sample for Measurement {
+    const SERVICE: &'static str = "measurement";
+
+    header_accessors!();
+
+    fn validate(&self) -> Result<(), SampleError> {
+        self.header.validate()?;
+        check_values("eta", &self.eta, &POSE_BOUNDS)?;
+        check_values("nu", &self.nu, &BODY_VELOCITY_BOUNDS)?;
+        check_values("actuators", &self.actuators, &ACTUATOR_BOUNDS)?;
+        check_flags("flags", self.flags, Self::FAILSAFE)
+    }
+}
+
+const _: () = assert!(size_of::<Measurement>() == 200 && align_of::<Measurement>() == 8);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_util::{assert_rejects_bad_values, assert_rejects_foreign_version};
+    use core::mem::offset_of;
+
+    fn good() -> Measurement {
+        Measurement {
+            header: Header {
+                seq: 3,
+                sim_time_s: 0.3,
+                ..Header::default()
+            },
+            eta: [10.0, -5.0, 30.0, 0.05, -0.1, 7.0],
+            nu: [1.5, 0.1, -0.05, 0.01, 0.02, -0.03],
+            actuators: [80.0, 0.1, -0.2],
+            flags: Measurement::FAILSAFE,
+            reserved: 0,
+        }
+    }
+
+    #[test]
+    fn layout() {
+        assert_eq!(offset_of!(Measurement, header), 0);
+        assert_eq!(offset_of!(Measurement, eta), 72);
+        assert_eq!(offset_of!(Measurement, nu), 120);
+        assert_eq!(offset_of!(Measurement, actuators), 168);
+        assert_eq!(offset_of!(Measurement, flags), 192);
+        assert_eq!(offset_of!(Measurement, reserved), 196);
+        assert_eq!(size_of::<Measurement>(), 200);
+    }
+
+    #[test]
+    fn good_sample_passes() {
+        assert_eq!(good().validate(), Ok(()));
+        assert_eq!(Measurement::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn every_value_is_checked() {
+        assert_rejects_bad_values(
+            good(),
+            &[
+                ("sim_time_s", |m| {
+                    core::slice::from_mut(&mut m.header.sim_time_s)
+                }),
+                ("eta", |m| &mut m.eta),
+                ("nu", |m| &mut m.nu),
+                ("actuators", |m| &mut m.actuators),
+            ],
+        );
+    }
+
+    #[test]
+    fn physical_bounds_are_enforced() {
+        type Corrupt = fn(&mut Measurement);
+        let cases: [(Corrupt, &str, usize); 5] = [
+            (|m| m.eta[2] = -150.0, "eta", 2),
+            (|m| m.eta[3] = 3.2, "eta", 3),
+            (|m| m.nu[0] = 25.0, "nu", 0),
+            (|m| m.actuators[0] = -1.0, "actuators", 0),
+            (|m| m.actuators[2] = 0.35, "actuators", 2),
+        ];
+        for (corrupt, name, idx) in cases {
+            let mut m = good();
+            corrupt(&mut m);
+            assert!(
+                matches!(m.validate(), Err(SampleError::OutOfRange { field, index, .. }) if field == name && index == idx),
+                "{name}[{idx}] accepted: {m:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn foreign_version_is_rejected() {
+        assert_rejects_foreign_version(good());
+    }
+
+    #[test]
+    fn undefined_flags_are_rejected() {
+        let m = Measurement {
+            flags: 1 << 7,
+            ..good()
+        };
+        assert!(matches!(
+            m.validate(),
+            Err(SampleError::UnknownFlags { .. })
+        ));
+    }
+}
