@@ -1,0 +1,206 @@
+//! PNG figures drawn with plotters: a 2-D track (East on x, North on y, equal scale) and a grid
+//! of time-series panels. Text uses DejaVu Sans embedded in the binary (crate `dejavu`, through
+//! plotters' `ab_glyph` feature), so no system fonts, fontconfig or freetype are needed.
+
+use std::ops::Range;
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{anyhow, Context};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+
+/// A drawing area of a PNG figure.
+pub type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// One named curve: (x, y) points in data units.
+pub struct Line<'a> {
+    pub label: &'a str,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One time-series panel: a title, the unit of its y axis, and its curves against time.
+pub struct Panel<'a> {
+    pub title: &'a str,
+    pub y_label: &'a str,
+    pub lines: Vec<Line<'a>>,
+}
+
+const COLORS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+const CAPTION: u32 = 20;
+const MARGIN: u32 = 12;
+const X_LABEL_AREA: u32 = 40;
+const Y_LABEL_AREA: u32 = 70;
+
+/// Draws a `size` (width, height) pixel PNG at `path`: white background, then `draw`.
+pub fn png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    static FONTS: Once = Once::new();
+    FONTS.call_once(|| {
+        let font = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
+        assert!(font.is_ok(), "the dejavu crate ships a valid TrueType font");
+    });
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_error)?;
+    draw(&root.margin(10, 10, 10, 10))?;
+    root.present()
+        .map_err(plot_error)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// A track in the horizontal plane: each line's points are (East, North) in metres, drawn
+/// with one metre the same length on both axes.
+pub fn track(area: &Area, title: &str, lines: &[Line]) -> anyhow::Result<()> {
+    let (x, y) = (padded(lines, |p| p.0), padded(lines, |p| p.1));
+    chart(
+        area,
+        title,
+        ("East (m)", "North (m)"),
+        |plot| equal_scale(x, y, plot),
+        lines,
+    )
+}
+
+/// `panels` in a grid of `cols` columns, each against time (s) on its x axis.
+pub fn panels(area: &Area, panels: &[Panel], cols: usize) -> anyhow::Result<()> {
+    let rows = panels.len().div_ceil(cols);
+    for (cell, panel) in area.split_evenly((rows, cols)).iter().zip(panels) {
+        let x = span(panel.lines.iter().flat_map(|l| &l.points).map(|p| p.0));
+        let y = padded(&panel.lines, |p| p.1);
+        chart(
+            cell,
+            panel.title,
+            ("time (s)", panel.y_label),
+            |_| (x, y),
+            &panel.lines,
+        )?;
+    }
+    Ok(())
+}
+
+/// A captioned line chart with labelled axes, a mesh, and a legend when there are several lines.
+/// `ranges` gets the plotting area's (width, height) in pixels and returns the axis ranges.
+fn chart(
+    area: &Area,
+    caption: &str,
+    (x_label, y_label): (&str, &str),
+    ranges: impl FnOnce((u32, u32)) -> (Range<f64>, Range<f64>),
+    lines: &[Line],
+) -> anyhow::Result<()> {
+    let area = area
+        .titled(caption, ("sans-serif", CAPTION))
+        .map_err(plot_error)?;
+    let (w, h) = area.dim_in_pixel();
+    let (x, y) = ranges((
+        w.saturating_sub(2 * MARGIN + Y_LABEL_AREA),
+        h.saturating_sub(2 * MARGIN + X_LABEL_AREA),
+    ));
+    let mut chart = ChartBuilder::on(&area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(x, y)
+        .map_err(plot_error)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()
+        .map_err(plot_error)?;
+    for (i, line) in lines.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                line.points.iter().copied(),
+                color.stroke_width(2),
+            ))
+            .map_err(plot_error)?
+            .label(line.label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    if lines.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(plot_error)?;
+    }
+    Ok(())
+}
+
+/// The range of one coordinate (`pick`) over all points, widened by 5 % on each side, or by
+/// ±1 when the data are flat.
+fn padded(lines: &[Line], pick: impl Fn(&(f64, f64)) -> f64) -> Range<f64> {
+    let r = span(lines.iter().flat_map(|l| &l.points).map(pick));
+    let pad = (r.end - r.start) * 0.05;
+    if pad > 1e-9 {
+        r.start - pad..r.end + pad
+    } else {
+        r.start - 1.0..r.end + 1.0
+    }
+}
+
+/// min..max of `values` (0..0 when there are none).
+fn span(values: impl Iterator<Item = f64>) -> Range<f64> {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if lo <= hi {
+        lo..hi
+    } else {
+        0.0..0.0
+    }
+}
+
+/// Widens the narrower of `x` and `y` about its centre so that both have the same data units
+/// per pixel on a plot of `(w, h)` pixels.
+fn equal_scale(x: Range<f64>, y: Range<f64>, (w, h): (u32, u32)) -> (Range<f64>, Range<f64>) {
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    let per_px = ((x.end - x.start) / w).max((y.end - y.start) / h);
+    let widen = |r: Range<f64>, px: f64| {
+        let (mid, half) = ((r.start + r.end) / 2.0, per_px * px / 2.0);
+        mid - half..mid + half
+    };
+    (widen(x, w), widen(y, h))
+}
+
+fn plot_error(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow!("plotting failed: {e}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_scale_gives_both_axes_the_same_units_per_pixel() {
+        let (x, y) = equal_scale(0.0..10.0, -1.0..1.0, (200, 100));
+        assert_eq!(x, 0.0..10.0);
+        assert_eq!(y, -2.5..2.5);
+        let (x, y) = equal_scale(0.0..1.0, 0.0..30.0, (100, 300));
+        assert_eq!((x, y), (-4.5..5.5, 0.0..30.0));
+    }
+
+    #[test]
+    fn flat_data_get_a_visible_range() {
+        let lines = [Line {
+            label: "z",
+            points: vec![(0.0, 3.0), (1.0, 3.0)],
+        }];
+        assert_eq!(padded(&lines, |p| p.1), 2.0..4.0);
+        assert_eq!(padded(&lines, |p| p.0), -0.05..1.05);
+    }
+}
