@@ -1,0 +1,284 @@
+//! The observer's configuration: one plain struct whose `Default` is the tuned setting.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// Which observer runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum ObserverKind {
+    /// No observer: z1 = η, z2 = J(η) ν_meas, d̂ = 0 (the paper's plain-MPC baseline).
+    None,
+    /// Linear ESO: Eq. (9) with the feedback β_i e1 (the paper's LESO-MPC baseline).
+    Leso,
+    /// Finite-time ESO, Eq. (9), with the fractional-power feedback (Han's fal).
+    #[default]
+    Fteso,
+}
+
+impl ObserverKind {
+    pub const ALL: [ObserverKind; 3] =
+        [ObserverKind::None, ObserverKind::Leso, ObserverKind::Fteso];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ObserverKind::None => "none",
+            ObserverKind::Leso => "leso",
+            ObserverKind::Fteso => "fteso",
+        }
+    }
+}
+
+impl fmt::Display for ObserverKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.pad(self.as_str())
+    }
+}
+
+/// An unknown observer name.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown observer kind `{0}` (expected none, leso or fteso)")]
+pub struct ParseKindError(pub String);
+
+impl FromStr for ObserverKind {
+    type Err = ParseKindError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.as_str().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| ParseKindError(s.to_owned()))
+    }
+}
+
+/// The FTESO's fractional powers α1, α2, α3 of Eq. (9).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Exponents {
+    /// Table 2's (0.5, 0.25, 0.125). Not the homogeneous family of Sec. 2.2.2; kept as printed.
+    #[default]
+    PaperTable,
+    /// The homogeneous choice of Sec. 2.2.2: α_i = iα − (i − 1), i.e. (α, 2α − 1, 3α − 2).
+    /// All three are positive only for α in (2/3, 1); α = 0.9 gives (0.9, 0.8, 0.7).
+    Homogeneous { alpha: f64 },
+}
+
+impl Exponents {
+    pub fn values(self) -> [f64; 3] {
+        match self {
+            Exponents::PaperTable => [0.5, 0.25, 0.125],
+            Exponents::Homogeneous { alpha } => {
+                [1, 2, 3].map(|i| f64::from(i) * alpha - f64::from(i - 1))
+            }
+        }
+    }
+}
+
+/// Which earth-frame velocity the nominal model f(x1, ·) of Eq. (9) is evaluated at.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ModelVelocity {
+    /// The measured velocity, x2 = J(x1) ν_meas (default). f is then a known input, z3
+    /// estimates d of Eq. (7) at the true state, and the error dynamics are exactly Eq. (10).
+    /// Velocity-sensor noise enters d̂ through the model's damping (see `tests/tuning.rs`).
+    #[default]
+    Measured,
+    /// The observer's own z2, f(x1, z2), as Eq. (9) prints it. The model's damping then acts
+    /// on the estimation error: while the vehicle crabs at |v| ≈ 1 m/s (∂f/∂v ≈ −40 s⁻¹, stiff:
+    /// the sub-steps must resolve it) the LESO's slowest error mode is ≈ β3 / (β2 + 40 β1)
+    /// ≈ 0.02 s⁻¹. Measured in a 1 m/s cross current: neither observer reaches the 5 % band
+    /// within 60 s.
+    Estimated,
+}
+
+/// Observer settings. `Default` is Table 2 plus the implementation choices measured by
+/// `tests/tuning.rs` (settling after a disturbance step against ripple under pose noise
+/// σ = 0.05 m; the numbers below come from it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObserverConfig {
+    /// Which observer runs. Default: FTESO.
+    pub kind: ObserverKind,
+    /// Sample (control) period T_s (s): 0.05 s (paper). Allowed (0, 1].
+    pub ts: f64,
+    /// Gains β1, β2, β3 of Eq. (9), shared by LESO and FTESO. Default Table 2's
+    /// (4.5, 6.75, 3.375) = (3ω0, 3ω0², ω0³) with ω0 = 1.5: all three poles of the linear
+    /// observer at −ω0. Allowed: positive with β1 β2 > β3 (s³ + β1 s² + β2 s + β3 Hurwitz).
+    pub beta: [f64; 3],
+    /// The FTESO's exponents. Default: Table 2.
+    pub exponents: Exponents,
+    /// The velocity the nominal model is evaluated at. Default: measured.
+    pub model_velocity: ModelVelocity,
+    /// Han's linear zone |e1| ≤ δ of fal (m for positions, rad for angles): inside it the FTESO
+    /// feedback is e1 / δ^(1−α_i); δ = 0 is pure sig^α (Eq. 9 as printed). Default 0.2 (4 σ
+    /// of a 0.05 m pose noise), allowed [0, 10]. Measured: the FTESO's step-to-step ripple of
+    /// d̂ under that noise is 0.077 m/s² at δ = 0, 0.053 at 0.05, 0.021 at 0.2, 0.010 at 0.5
+    /// (LESO 0.0057), while its settling times barely move below δ = 0.5.
+    pub delta: f64,
+    /// Explicit (forward Euler) sub-steps per sample period. Default 10 (5 ms), allowed
+    /// 1..=1000. Measured: the FTESO's noise ripple is 2× larger with 1 sub-step and within
+    /// 1.5 % of 50 sub-steps' at 10; ≈ 2 µs per update. Keeps h·|∂f/∂v| < 2 (Euler stability)
+    /// for the stiff sway damping up to |v| ≈ 10 m/s.
+    pub substeps: u32,
+    /// Time constant (s) of a first-order low-pass on d̂ (the published `d_hat`, which feeds the
+    /// MPC's weights; the raw estimate stays in `state.z3`). `None` publishes z3 itself.
+    /// Default `Some(0.2)`, allowed (0, 100]. Measured: it cuts the FTESO's noise ripple from
+    /// 0.021 to 0.0066 m/s² (LESO 0.0057 → 0.0022) and adds ≈ 0.2 s to the settling time.
+    pub d_hat_lowpass_tau: Option<f64>,
+}
+
+impl Default for ObserverConfig {
+    fn default() -> Self {
+        Self {
+            kind: ObserverKind::default(),
+            ts: 0.05,
+            beta: Self::bandwidth_gains(1.5),
+            exponents: Exponents::default(),
+            model_velocity: ModelVelocity::default(),
+            delta: 0.2,
+            substeps: 10,
+            d_hat_lowpass_tau: Some(0.2),
+        }
+    }
+}
+
+/// A configuration value outside its allowed range.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("observer config: {field} = {value} is outside the allowed range {allowed}")]
+pub struct ConfigError {
+    pub field: &'static str,
+    pub value: f64,
+    pub allowed: &'static str,
+}
+
+impl ObserverConfig {
+    /// The default configuration with Gao's bandwidth gains β = (3ω0, 3ω0², ω0³).
+    pub fn from_bandwidth(omega0: f64) -> Self {
+        Self {
+            beta: Self::bandwidth_gains(omega0),
+            ..Self::default()
+        }
+    }
+
+    fn bandwidth_gains(omega0: f64) -> [f64; 3] {
+        [3.0 * omega0, 3.0 * omega0 * omega0, omega0.powi(3)]
+    }
+
+    /// Checks every field against its allowed range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let [b1, b2, b3] = self.beta;
+        check("ts", self.ts, "(0, 1] s", |v| v > 0.0 && v <= 1.0)?;
+        for (field, b) in [("beta[0]", b1), ("beta[1]", b2), ("beta[2]", b3)] {
+            check(field, b, "(0, inf)", |v| v > 0.0 && v.is_finite())?;
+        }
+        check(
+            "beta[0]*beta[1]-beta[2]",
+            b1 * b2 - b3,
+            "(0, inf) (Hurwitz)",
+            |v| v > 0.0,
+        )?;
+        if let Exponents::Homogeneous { alpha } = self.exponents {
+            check("exponents.alpha", alpha, "(2/3, 1)", |v| {
+                v > 2.0 / 3.0 && v < 1.0
+            })?;
+        }
+        check("delta", self.delta, "[0, 10]", |v| {
+            (0.0..=10.0).contains(&v)
+        })?;
+        check("substeps", f64::from(self.substeps), "1..=1000", |v| {
+            (1.0..=1000.0).contains(&v)
+        })?;
+        if let Some(tau) = self.d_hat_lowpass_tau {
+            check("d_hat_lowpass_tau", tau, "(0, 100] s", |v| {
+                v > 0.0 && v <= 100.0
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// `Ok` when `ok(value)` holds (NaN fails every range).
+fn check(
+    field: &'static str,
+    value: f64,
+    allowed: &'static str,
+    ok: impl Fn(f64) -> bool,
+) -> Result<(), ConfigError> {
+    if ok(value) {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            field,
+            value,
+            allowed,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_is_table_2_and_valid() {
+        let c = ObserverConfig::default();
+        assert_eq!(c.beta, [4.5, 6.75, 3.375]);
+        assert_eq!(c.exponents.values(), [0.5, 0.25, 0.125]);
+        assert_eq!(c.ts, 0.05);
+        assert_eq!(c.validate(), Ok(()));
+        assert_eq!(ObserverConfig::from_bandwidth(1.5), c);
+        assert_eq!(ObserverConfig::from_bandwidth(2.0).beta, [6.0, 12.0, 8.0]);
+    }
+
+    #[test]
+    fn homogeneous_exponents_step_down_by_one_minus_alpha() {
+        let a = Exponents::Homogeneous { alpha: 0.9 }.values();
+        for (got, want) in a.iter().zip([0.9, 0.8, 0.7]) {
+            assert!((got - want).abs() < 1e-12, "{a:?}");
+        }
+        let b = Exponents::Homogeneous { alpha: 0.75 }.values();
+        assert!((b[2] - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn validation_names_the_field_and_range() {
+        let bad = |f: fn(&mut ObserverConfig)| {
+            let mut c = ObserverConfig::default();
+            f(&mut c);
+            c.validate().unwrap_err()
+        };
+        assert_eq!(bad(|c| c.ts = 0.0).field, "ts");
+        assert_eq!(bad(|c| c.ts = f64::NAN).field, "ts");
+        assert_eq!(bad(|c| c.beta[1] = -1.0).field, "beta[1]");
+        assert_eq!(
+            bad(|c| c.beta = [1.0, 1.0, 2.0]).field,
+            "beta[0]*beta[1]-beta[2]"
+        );
+        let e = bad(|c| c.exponents = Exponents::Homogeneous { alpha: 0.6 });
+        assert_eq!((e.field, e.allowed), ("exponents.alpha", "(2/3, 1)"));
+        assert_eq!(
+            bad(|c| c.exponents = Exponents::Homogeneous { alpha: 1.0 }).field,
+            "exponents.alpha"
+        );
+        assert_eq!(bad(|c| c.delta = -0.1).field, "delta");
+        assert_eq!(bad(|c| c.substeps = 0).field, "substeps");
+        assert_eq!(
+            bad(|c| c.d_hat_lowpass_tau = Some(0.0)).field,
+            "d_hat_lowpass_tau"
+        );
+        let msg = bad(|c| c.substeps = 5000).to_string();
+        assert!(
+            msg.contains("substeps") && msg.contains("1..=1000"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn kind_parses_and_prints() {
+        for k in ObserverKind::ALL {
+            assert_eq!(k.to_string().parse::<ObserverKind>(), Ok(k));
+        }
+        assert_eq!("FTESO".parse(), Ok(ObserverKind::Fteso));
+        assert!("eso"
+            .parse::<ObserverKind>()
+            .unwrap_err()
+            .to_string()
+            .contains("leso"));
+    }
+}
