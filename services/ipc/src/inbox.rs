@@ -1,0 +1,70 @@
+//! Receiving end of a channel.
+
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::ipc;
+
+use crate::channel::{Channel, Payload};
+use crate::error::iceoryx;
+use crate::{IpcError, Listener, Wakeable};
+
+/// Receives samples of `T`, with the listener that tells when some arrived.
+#[derive(Debug)]
+pub struct Inbox<T: Payload> {
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Listener,
+}
+
+impl<T: Payload> Inbox<T> {
+    pub(crate) fn new(channel: &Channel<T>) -> Result<Self, IpcError> {
+        let what = || format!("creating a {} inbox", T::SERVICE);
+        Ok(Self {
+            subscriber: channel
+                .pubsub
+                .subscriber_builder()
+                .create()
+                .map_err(iceoryx(what()))?,
+            listener: channel
+                .event
+                .listener_builder()
+                .create()
+                .map_err(iceoryx(what()))?,
+        })
+    }
+
+    /// Calls `f` on every sample received since the last call, reading each
+    /// in place in shared memory, and returns how many there were.
+    ///
+    /// Samples of one publisher come in send order, but each publisher has
+    /// its own queue: with two publishers (an observer hand-over) the order
+    /// across them is arbitrary, and samples an exited publisher left unread
+    /// can still arrive. Select by header fields (`generation`, `seq`), never
+    /// by arrival order.
+    pub fn drain(&mut self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        let mut count = 0;
+        while let Some(sample) = self
+            .subscriber
+            .receive()
+            .map_err(iceoryx("receiving a sample"))?
+        {
+            f(sample.payload());
+            count += 1;
+        }
+        Ok(count)
+    }
+
+    /// Connects to publishers that appeared since the last call. `drain`
+    /// does this too; call it every cycle anyway, so an inbox that was idle
+    /// is connected to a restarted peer.
+    pub fn update_connections(&self) -> Result<(), IpcError> {
+        self.subscriber
+            .update_connections()
+            .map_err(iceoryx("updating subscriber connections"))
+    }
+}
+
+impl<T: Payload> Wakeable for Inbox<T> {
+    fn listener(&self) -> &Listener {
+        &self.listener
+    }
+}
