@@ -1,0 +1,129 @@
+//! The MPC service: for every cycle, waits for the measurement and the estimate of that cycle,
+//! runs guidance and the adaptive MPC, and sends the command.
+//!
+//! Estimates are selected by generation, never by arrival order: from the cycle the MPC first
+//! sees a newer generation it uses only that one (the observer hand-over). Without an estimate
+//! of the cycle within `--estimate-timeout-ms` (the observer is missing or late) it falls back
+//! to the measured state with d̂ = 0, flags the command, and counts it.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use eddy_ipc::{StackSettings, Waiter};
+use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
+use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement};
+use eddy_simulator::kinematics::eta_dot;
+use nalgebra::Vector6;
+
+/// Run the MPC service.
+#[derive(Clone, Debug, clap::Parser)]
+#[command(name = "eddy-mpc", after_long_help = exit::HELP)]
+pub struct Args {
+    #[command(flatten)]
+    pub node: NodeArgs,
+    /// How long to wait for the cycle's estimate before falling back to the measured state
+    /// (ms) [default: 1000 in lockstep, 10 in realtime]
+    #[arg(long)]
+    pub estimate_timeout_ms: Option<u64>,
+    /// Testing: sleep this long (ms) in every cycle before sending, to inject latency
+    #[arg(long, default_value_t = 0)]
+    pub inject_delay_ms: u64,
+}
+
+pub fn main(args: &Args) -> std::process::ExitCode {
+    exit::report("mpc", run(args))
+}
+
+fn run(args: &Args) -> Result<(), Fault> {
+    let shutdown = Shutdown::install()?;
+    let config = args.node.mission_config()?;
+    let mut stage = config.controller_stage().map_err(|e| Fault::Config(e.to_string()))?;
+    let timeout = Duration::from_millis(args.estimate_timeout_ms.unwrap_or(match args.node.mode {
+        ClockMode::Lockstep => 1000,
+        ClockMode::Realtime => 10,
+    }));
+    let transport = args.node.transport()?;
+    let settings = StackSettings::default();
+    let mut measurements = transport.inbox::<Measurement>(&settings).map_err(Fault::transport)?;
+    let mut estimates = transport.inbox::<Estimate>(&settings).map_err(Fault::transport)?;
+    let mut commands = transport.outbox::<Command>(&settings).map_err(Fault::transport)?;
+    let waiter = Waiter::new().map_err(Fault::transport)?;
+    let mut cycle = Cycle::default();
+    while !shutdown.requested() {
+        measurements.update_connections().map_err(Fault::transport)?;
+        estimates.update_connections().map_err(Fault::transport)?;
+        commands.update_connections().map_err(Fault::transport)?;
+        waiter.wait(&[&measurements, &estimates], POLL).map_err(Fault::transport)?;
+        measurements.drain(|m| cycle.offer_measurement(m)).map_err(Fault::transport)?;
+        estimates.drain(|e| cycle.offer_estimate(e)).map_err(Fault::transport)?;
+        let Some((m, e, fallback)) = cycle.ready(timeout) else { continue };
+        let mut command = stage.process(&m, &e).command;
+        if fallback {
+            command.flags |= Command::FALLBACK_NO_OBSERVER;
+        }
+        if args.inject_delay_ms > 0 {
+            std::thread::sleep(Duration::from_millis(args.inject_delay_ms));
+        }
+        command.header.stamps.command_published_ns = monotonic_ns();
+        commands.send(|out| *out = command).map_err(Fault::transport)?;
+    }
+    Ok(())
+}
+
+/// The cycle being assembled: the newest measurement and the estimates by cycle.
+#[derive(Default)]
+struct Cycle {
+    measurement: Option<(Measurement, Instant)>,
+    estimates: BTreeMap<u64, Estimate>,
+    generation: u32,
+    done: Option<u64>,
+}
+
+impl Cycle {
+    fn offer_measurement(&mut self, m: &Measurement) {
+        if self.done.is_none_or(|d| m.header.seq > d) && self.measurement.is_none_or(|(p, _)| m.header.seq > p.header.seq) {
+            self.measurement = Some((*m, Instant::now()));
+        }
+    }
+
+    fn offer_estimate(&mut self, e: &Estimate) {
+        if e.header.generation < self.generation || self.done.is_some_and(|d| e.header.seq <= d) {
+            return; // an older observer's, or a finished cycle's
+        }
+        if e.header.generation > self.generation {
+            self.generation = e.header.generation;
+            self.estimates.clear();
+        }
+        self.estimates.insert(e.header.seq, *e);
+    }
+
+    /// The measurement with its estimate once both are there, or with a fallback estimate once
+    /// `timeout` has passed since the measurement arrived.
+    fn ready(&mut self, timeout: Duration) -> Option<(Measurement, Estimate, bool)> {
+        let (mut m, since) = self.measurement?;
+        let seq = m.header.seq;
+        let found = self.estimates.get(&seq).copied();
+        let fallback = found.is_none();
+        if fallback && since.elapsed() < timeout {
+            return None;
+        }
+        let e = found.unwrap_or_else(|| measured_state(&m, self.generation));
+        // The command carries every stage's stamps: the measurement's, the observer's, and the
+        // moment the MPC had both inputs of the cycle.
+        m.header.stamps.observer_received_ns = e.header.stamps.observer_received_ns;
+        m.header.stamps.estimate_published_ns = e.header.stamps.estimate_published_ns;
+        m.header.stamps.mpc_received_ns = monotonic_ns();
+        self.estimates.retain(|&s, _| s > seq);
+        self.measurement = None;
+        self.done = Some(seq);
+        Some((m, e, fallback))
+    }
+}
+
+/// The fallback estimate: the measured state with d̂ = 0.
+fn measured_state(m: &Measurement, generation: u32) -> Estimate {
+    let x2 = eta_dot(&Vector6::from(m.eta), &Vector6::from(m.nu));
+    let mut e = Estimate { z1: m.eta, z2: x2.into(), ..Estimate::default() };
+    e.header.generation = generation;
+    e
+}

@@ -1,0 +1,264 @@
+//! The MPC's configuration: one plain struct, defaults from the paper's Table 2 where it has a
+//! value, and [`MpcConfig::paper`] for the paper's exact layout.
+
+use std::time::Duration;
+
+use eddy_simulator::ActuatorLimits;
+use thiserror::Error;
+
+use crate::weights::AdaptiveWeights;
+
+/// How many SQP iterations a cycle may take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SqpMode {
+    /// One Gauss-Newton SQP step per cycle from the shifted previous plan (real-time iteration).
+    RealTimeIteration,
+    /// Iterate to convergence: stop when the accepted step's largest entry (in the normalised
+    /// inputs, Δu / range) is at most `tol`, or after `max_iter` steps. Paper: 50, 1e-4.
+    Full { max_iter: u32, tol: f64 },
+}
+
+impl SqpMode {
+    /// The paper's SQP settings (Sec. 3.1): 50 iterations, tolerance 1e-4.
+    pub const PAPER: SqpMode = SqpMode::Full { max_iter: 50, tol: 1e-4 };
+
+    /// (iteration limit, step tolerance). The RTI step is judged converged with the paper's 1e-4.
+    pub(crate) fn limits(&self) -> (u32, f64) {
+        match *self {
+            SqpMode::RealTimeIteration => (1, 1e-4),
+            SqpMode::Full { max_iter, tol } => (max_iter, tol),
+        }
+    }
+}
+
+/// The frame in which the prediction holds d̂ constant over the horizon (Eq. 11).
+///
+/// d̂ is an earth-frame acceleration, but in a current most of it is the nominal model's reaction
+/// to the drift it does not know about (its sway damping of the cross-flow seen as sway), which
+/// turns with the vehicle. Held in the earth frame, a vehicle that turns to crab sees the sway
+/// part reappear as a surge drag (0.5 m/s cross-current: about −1.5 m/s², 48 N, at an 18° crab)
+/// and the MPC does not crab; held in the body frame it does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DisturbanceFrame {
+    /// ν̇ += J(η_now)⁻¹ d̂: constant in the body frame (default).
+    Body,
+    /// ν̇ += J(η)⁻¹ d̂ along the predicted η: constant in the earth frame (Eq. 11 literally).
+    Earth,
+}
+
+/// Soft state constraints of Table 2 with their slack penalties. Each constraint type has one
+/// slack over the whole horizon, charged `slack_l1 · s + slack_l2 · s²`, s being the largest
+/// violation over the horizon as a fraction of the bound (s = 0.1: 10 % past it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SoftLimits {
+    /// e_y,max (m): cross-track error. Table 2: 25 m.
+    pub cross_track_max: f64,
+    /// φ_max (rad). Table 2: 15°.
+    pub roll_max: f64,
+    /// θ_max (rad). Table 2: 20°.
+    pub pitch_max: f64,
+    /// Δψ_max (rad): |ψ − ψ_ref|. Table 2: 45°.
+    pub yaw_deviation_max: f64,
+    /// L1 penalty per unit of normalised slack (exact-penalty part).
+    pub slack_l1: f64,
+    /// L2 penalty per unit² of normalised slack.
+    pub slack_l2: f64,
+}
+
+impl Default for SoftLimits {
+    fn default() -> Self {
+        Self {
+            cross_track_max: 25.0,
+            roll_max: 15f64.to_radians(),
+            pitch_max: 20f64.to_radians(),
+            yaw_deviation_max: 45f64.to_radians(),
+            slack_l1: 1e5,
+            slack_l2: 1e6,
+        }
+    }
+}
+
+impl SoftLimits {
+    /// The bounds in the order of the tracking-error components they limit (cross, φ, θ, ψ).
+    pub(crate) fn bounds(&self) -> [f64; 4] {
+        [self.cross_track_max, self.roll_max, self.pitch_max, self.yaw_deviation_max]
+    }
+}
+
+/// Everything the MPC needs to know besides the nominal model.
+///
+/// Times: the reference and the prediction run on the grid `pred_dt`; the solver is called every
+/// `ts`. Moves: move j holds its command for `move_blocks[j]` prediction steps, the last move
+/// is held to the end of the horizon.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MpcConfig {
+    /// N_p: prediction steps. Table 2: 60.
+    pub n_p: usize,
+    /// N_c: moves (3 decision variables each: thrust, δ_s, δ_r). Table 2: 5.
+    pub n_c: usize,
+    /// T_s (s): the control period, by which the previous plan is shifted. Paper: 0.05 s.
+    pub ts: f64,
+    /// Prediction step (s); the reference points are this far apart. Default 0.2 s: 60 steps
+    /// give a 12 s horizon, long enough to see the overshoot of a cross-track correction (the
+    /// paper's 3 s at T_s is not: its closed loop swings ±40° in heading after a 5 m offset in
+    /// still water). Paper: T_s.
+    pub pred_dt: f64,
+    /// RK4 sub-steps per prediction step; h = pred_dt / pred_substeps must stay below ≈ 2.8 / λ
+    /// for the nominal sway damping λ ≈ 40 |v| s⁻¹, |v| the drift the nominal model sees as
+    /// sway (2 m/s: λ ≈ 80 s⁻¹, h < 35 ms). Default 6 (h = 33 ms); paper layout 2 (25 ms).
+    pub pred_substeps: u32,
+    /// Length of each move in prediction steps, `n_c` entries. Default [3, 6, 12, 18, 21]: the
+    /// moves start at 0, 0.6, 1.8, 4.2 and 7.8 s and cover the horizon, so the open-loop
+    /// unstable yaw (≈ +1 s⁻¹) is not predicted for 9 s on a held input. Paper: [1; 5].
+    pub move_blocks: Vec<usize>,
+    /// How d̂ is held over the horizon. Paper (Eq. 11 literally): `Earth`.
+    pub disturbance_frame: DisturbanceFrame,
+    /// Q_η diagonal on [e_along, e_cross, e_z, e_φ, e_θ, e_ψ] (m, rad), Eq. (12). Default
+    /// [1, 10, 100, 1000, 100, 100]: along-track weak (the speed is Q_v's), cross-track 10 per m²
+    /// summed over 60 steps (strong against the other terms), depth 100 (0.3 m matters),
+    /// roll 1000 (roll is almost undamped and driven by the propeller torque: it stops the MPC
+    /// from using thrust bursts to gain fin authority; the trim roll −5.4° costs 8.9 per step),
+    /// pitch 100, yaw 100 (a modest pull toward ψ_ref = path heading that still lets it crab:
+    /// 0.5 m/s cross-current, 18° crab, 0.4 m steady offset).
+    pub q_eta: [f64; 6],
+    /// Q_v(d̂) and R(d̂), Eqs. (13)–(14).
+    pub weights: AdaptiveWeights,
+    /// Soft state limits of Table 2.
+    pub soft: SoftLimits,
+    /// Actuator ranges and fin slew rate, Table 1 (constraints (15)–(16) and the prediction).
+    pub limits: ActuatorLimits,
+    /// Thrust rate limit (N/s) of constraint (16): |Δthrust| ≤ rate × the move's duration, the
+    /// first move's duration counted as one control period T_s (it is re-planned after T_s, and
+    /// the plant's thrust has no slew of its own). Default 5 N/s: without it the MPC uses thrust
+    /// bursts (the cheapest input: R weighs Δthrust / 200 N) that roll the vehicle over through
+    /// the propeller torque in currents of 1 m/s and more. Paper: none (`f64::INFINITY`).
+    pub thrust_rate_max: f64,
+    /// SQP iterations per cycle. Default real-time iteration (≈ 2 ms per cycle here); the
+    /// paper's full SQP costs ≈ 6 ms median and up to ≈ 160 ms on a bad cycle.
+    pub mode: SqpMode,
+    /// Optional wall-clock budget per cycle: no SQP iteration starts after it has elapsed.
+    /// `None` (default) keeps results reproducible: only iteration counts limit the work.
+    pub time_budget: Option<Duration>,
+}
+
+impl Default for MpcConfig {
+    fn default() -> Self {
+        Self {
+            n_p: 60,
+            n_c: 5,
+            ts: 0.05,
+            pred_dt: 0.2,
+            pred_substeps: 6,
+            move_blocks: vec![3, 6, 12, 18, 21],
+            disturbance_frame: DisturbanceFrame::Body,
+            q_eta: [1.0, 10.0, 100.0, 1000.0, 100.0, 100.0],
+            weights: AdaptiveWeights::default(),
+            soft: SoftLimits::default(),
+            limits: ActuatorLimits::default(),
+            thrust_rate_max: 5.0,
+            mode: SqpMode::RealTimeIteration,
+            time_budget: None,
+        }
+    }
+}
+
+/// An [`MpcConfig`] field out of its range.
+#[derive(Debug, Error, Clone, PartialEq)]
+#[error("MpcConfig.{field} = {value}: must be {range}")]
+pub struct MpcConfigError {
+    pub field: &'static str,
+    pub value: String,
+    pub range: &'static str,
+}
+
+fn check(field: &'static str, ok: bool, value: impl std::fmt::Debug, range: &'static str) -> Result<(), MpcConfigError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(MpcConfigError { field, value: format!("{value:?}"), range })
+    }
+}
+
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+fn non_negative(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
+}
+
+impl MpcConfig {
+    /// The paper's layout: prediction on T_s, N_c single-step moves, full SQP (50 iterations,
+    /// tolerance 1e-4).
+    pub fn paper() -> Self {
+        Self {
+            pred_dt: 0.05,
+            pred_substeps: 2,
+            move_blocks: vec![1; 5],
+            disturbance_frame: DisturbanceFrame::Earth,
+            thrust_rate_max: f64::INFINITY,
+            mode: SqpMode::PAPER,
+            ..Self::default()
+        }
+    }
+
+    /// First prediction step of each move, and n_p after the last.
+    pub(crate) fn move_starts(&self) -> impl Iterator<Item = usize> + '_ {
+        std::iter::once(0).chain(self.move_blocks.iter().scan(0, |s, &b| {
+            *s += b;
+            Some(*s)
+        }))
+    }
+
+    /// Checks every field; the error names the first field out of range.
+    pub fn validate(&self) -> Result<(), MpcConfigError> {
+        check("n_p", self.n_p >= 1, self.n_p, ">= 1")?;
+        check("n_c", self.n_c >= 1, self.n_c, ">= 1")?;
+        check("ts", positive(self.ts), self.ts, "finite and > 0")?;
+        check("pred_dt", positive(self.pred_dt), self.pred_dt, "finite and > 0")?;
+        check("pred_substeps", self.pred_substeps >= 1, self.pred_substeps, ">= 1")?;
+        self.validate_moves()?;
+        check("q_eta", self.q_eta.iter().all(|&q| non_negative(q)), self.q_eta, "finite and >= 0")?;
+        self.validate_weights()?;
+        self.validate_soft()?;
+        let l = &self.limits;
+        check("limits.thrust_max", positive(l.thrust_max), l.thrust_max, "finite and > 0")?;
+        check("limits.fin_max", positive(l.fin_max), l.fin_max, "finite and > 0")?;
+        check("limits.fin_rate_max", positive(l.fin_rate_max), l.fin_rate_max, "finite and > 0")?;
+        check("thrust_rate_max", self.thrust_rate_max > 0.0, self.thrust_rate_max, "> 0 (infinite: no limit)")?;
+        if let SqpMode::Full { max_iter, tol } = self.mode {
+            check("mode.max_iter", max_iter >= 1, max_iter, ">= 1")?;
+            check("mode.tol", positive(tol), tol, "finite and > 0")?;
+        }
+        check("time_budget", self.time_budget != Some(Duration::ZERO), self.time_budget, "None or > 0")
+    }
+
+    fn validate_moves(&self) -> Result<(), MpcConfigError> {
+        let b = &self.move_blocks;
+        check("move_blocks", b.len() == self.n_c, b, "n_c entries")?;
+        check("move_blocks", b.iter().all(|&n| n >= 1), b, "entries >= 1")?;
+        let last_start = self.move_starts().nth(self.n_c - 1).unwrap_or(0);
+        check("move_blocks", last_start < self.n_p, b, "such that every move starts inside the horizon (n_p)")
+    }
+
+    fn validate_weights(&self) -> Result<(), MpcConfigError> {
+        let w = &self.weights;
+        check("weights.q_min", w.q_min.iter().all(|&q| non_negative(q)), w.q_min, "finite and >= 0")?;
+        let ordered = w.q0.iter().zip(&w.q_min).all(|(&q0, &qm)| q0.is_finite() && q0 >= qm);
+        check("weights.q0", ordered, w.q0, "finite and >= q_min")?;
+        check("weights.lambda", w.lambda.iter().all(|&l| non_negative(l)), w.lambda, "finite and >= 0")?;
+        check("weights.r0", w.r0.iter().all(|&r| positive(r)), w.r0, "finite and > 0")?;
+        check("weights.rho", w.rho.iter().all(|&r| non_negative(r)), w.rho, "finite and >= 0")?;
+        check("weights.gamma", w.gamma.iter().all(|&g| non_negative(g)), w.gamma, "finite and >= 0")
+    }
+
+    fn validate_soft(&self) -> Result<(), MpcConfigError> {
+        let s = &self.soft;
+        check("soft.cross_track_max", positive(s.cross_track_max), s.cross_track_max, "finite and > 0")?;
+        check("soft.roll_max", positive(s.roll_max), s.roll_max, "finite and > 0")?;
+        check("soft.pitch_max", positive(s.pitch_max), s.pitch_max, "finite and > 0")?;
+        check("soft.yaw_deviation_max", positive(s.yaw_deviation_max), s.yaw_deviation_max, "finite and > 0")?;
+        check("soft.slack_l1", non_negative(s.slack_l1), s.slack_l1, "finite and >= 0")?;
+        check("soft.slack_l2", positive(s.slack_l2), s.slack_l2, "finite and > 0")
+    }
+}

@@ -1,0 +1,81 @@
+//! The cost of Eq. (12) with the soft constraints of Table 2.
+//!
+//! Tracking error per prediction step i (12 components): [e_along, e_cross, e_z, e_φ, e_θ, e_ψ,
+//! ν − ν_ref], the horizontal position error rotated into the path axes of the reference point
+//! and the yaw error wrapped to (−π, π].
+
+use nalgebra::Vector3;
+
+use crate::config::SoftLimits;
+use crate::prediction::Trajectory;
+use crate::RefPoint;
+
+/// Components of the tracking error per prediction step.
+pub(crate) const N_ERR: usize = 12;
+
+/// The tracking-error component each soft constraint limits: cross-track, φ, θ, ψ − ψ_ref.
+pub(crate) const SOFT_COMPONENT: [usize; 4] = [1, 3, 4, 5];
+
+/// The diagonal weights of one cycle: [Q_η, Q_v(d̂)] on the tracking error, R(d̂) on z.
+pub(crate) struct Weights {
+    pub(crate) tracking: [f64; N_ERR],
+    pub(crate) effort: [f64; 3],
+}
+
+pub(crate) fn wrap_angle(a: f64) -> f64 {
+    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    if w == -std::f64::consts::PI { std::f64::consts::PI } else { w }
+}
+
+/// Tracking errors of the steps after `from` into `out` (row i: the state after step i + 1
+/// against `reference[i]`). `origin` is the position the trajectory's positions are relative to.
+pub(crate) fn tracking_errors(traj: &Trajectory, origin: &Vector3<f64>, reference: &[RefPoint], from: usize, out: &mut [f64]) {
+    for (i, r) in reference.iter().enumerate().skip(from) {
+        let x = &traj.states[i + 1];
+        let e = &mut out[N_ERR * i..N_ERR * (i + 1)];
+        let dx = x.eta[0] - (r.eta_ref[0] - origin[0]);
+        let dy = x.eta[1] - (r.eta_ref[1] - origin[1]);
+        let (s, c) = r.path_angle.sin_cos();
+        e[0] = c * dx + s * dy;
+        e[1] = -s * dx + c * dy;
+        e[2] = x.eta[2] - (r.eta_ref[2] - origin[2]);
+        e[3] = x.eta[3] - r.eta_ref[3];
+        e[4] = x.eta[4] - r.eta_ref[4];
+        e[5] = wrap_angle(x.eta[5] - r.eta_ref[5]);
+        for k in 0..6 {
+            e[6 + k] = x.nu[k] - r.nu_ref[k];
+        }
+    }
+}
+
+/// The steps with the largest and the smallest value of error component `c`.
+pub(crate) fn extremes(err: &[f64], c: usize) -> (usize, usize) {
+    let values = err.chunks_exact(N_ERR).map(|e| e[c]);
+    let (mut hi, mut lo) = ((0, f64::NEG_INFINITY), (0, f64::INFINITY));
+    for (i, v) in values.enumerate() {
+        if v > hi.1 {
+            hi = (i, v);
+        }
+        if v < lo.1 {
+            lo = (i, v);
+        }
+    }
+    (hi.0, lo.0)
+}
+
+/// J of Eq. (12) plus the slack penalties: Σ_i ‖e_i‖²_W + Σ_j ‖z_j‖²_R + Σ_t (l1 s_t + l2 s_t²),
+/// s_t the largest violation of soft limit t over the horizon as a fraction of its bound.
+pub(crate) fn merit(err: &[f64], z: &[f64], w: &Weights, soft: &SoftLimits) -> f64 {
+    let tracking: f64 = err.chunks_exact(N_ERR).map(|e| e.iter().zip(&w.tracking).map(|(x, q)| q * x * x).sum::<f64>()).sum();
+    let effort: f64 = z.iter().enumerate().map(|(k, x)| w.effort[k % 3] * x * x).sum();
+    let penalty: f64 = SOFT_COMPONENT
+        .iter()
+        .zip(soft.bounds())
+        .map(|(&c, bound)| {
+            let worst = err.chunks_exact(N_ERR).fold(0f64, |m, e| m.max(e[c].abs()));
+            let s = (worst / bound - 1.0).max(0.0);
+            soft.slack_l1 * s + soft.slack_l2 * s * s
+        })
+        .sum();
+    tracking + effort + penalty
+}

@@ -1,0 +1,102 @@
+//! The environment-adaptive NMPC of the paper's Sec. 2.3 (Eqs. 11–16, Table 2), pure library
+//! code: the nominal REMUS 100 model with the observer's lumped disturbance as its prediction
+//! (Eq. 11), the cost of Eq. (12) with the disturbance-adaptive weights of Eqs. (13)–(14), the
+//! actuator constraints (15)–(16), Table 2's soft state limits, and a Gauss-Newton SQP whose
+//! condensed QPs clarabel solves.
+//!
+//! Decision variables: N_c moves of the actuator commands [thrust, δ_s, δ_r]; the input is held
+//! after the last move. [`MpcConfig::default`] has Table 2's values; see `config` for the options
+//! beyond the paper and [`MpcConfig::paper`] for the paper's exact layout.
+//!
+//! Allocation: every buffer is allocated in [`Mpc::new`]; a cycle allocates nothing itself.
+//! clarabel's `solve` allocates about once per call (it resets its internal timer maps), which
+//! could not be avoided; the solver object itself is built once and updated in place.
+
+mod condense;
+pub mod guidance;
+mod config;
+mod cost;
+mod horizon;
+mod plan;
+mod prediction;
+mod qp;
+mod sqp;
+mod weights;
+
+use std::time::Duration;
+
+use eddy_simulator::{Actuators, State};
+use nalgebra::Vector6;
+
+pub use config::{DisturbanceFrame, MpcConfig, MpcConfigError, SoftLimits, SqpMode};
+pub use sqp::Mpc;
+pub use weights::{body_disturbance, q_v, r_weight, AdaptiveWeights, R_DOF};
+
+/// The reference at one prediction step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefPoint {
+    /// η_ref = [x, y, z, φ, θ, ψ] (NED m, rad).
+    pub eta_ref: Vector6<f64>,
+    /// ν_ref = [u, v, w, p, q, r] (body frame, m/s, rad/s).
+    pub nu_ref: Vector6<f64>,
+    /// Heading of the path at this point (rad): the horizontal position error is expressed in
+    /// the path axes, e_along along it and e_cross (cross-track) to its starboard side.
+    pub path_angle: f64,
+}
+
+/// One cycle's input.
+#[derive(Clone, Copy, Debug)]
+pub struct MpcInput<'a> {
+    /// x̂ = [η_meas, ν̂].
+    pub x_hat: State,
+    /// d̂: the earth-frame lumped disturbance (accelerations of η̈), Eq. (8).
+    pub d_hat: Vector6<f64>,
+    /// The actuators standing now (the fins where their slew has brought them).
+    pub actuators: Actuators,
+    /// `n_p` points: `reference[i − 1]` is the reference i prediction steps (i · `pred_dt`) ahead.
+    pub reference: &'a [RefPoint],
+}
+
+/// How a cycle's SQP ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MpcStatus {
+    /// The last step was below the tolerance (normalised inputs).
+    Converged,
+    /// Usable, not converged: the iteration limit was reached (RTI: one step that was not
+    /// small) or the line search found no descent.
+    IterationLimit,
+    /// Usable, not converged: the time budget ran out.
+    TimeBudget,
+    /// No usable result: the command is the shifted previous plan's.
+    Failed,
+}
+
+/// Wall-clock time per phase of one cycle, summed over its SQP iterations (reporting only).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    /// Horizon simulations of the plans tried (first evaluation and line search).
+    pub simulate: Duration,
+    /// Finite-difference Jacobians.
+    pub linearise: Duration,
+    /// Building the condensed QP.
+    pub condense: Duration,
+    /// clarabel.
+    pub qp: Duration,
+}
+
+/// One cycle's result.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MpcOutput {
+    /// The first move's command, within the actuator ranges.
+    pub command: Actuators,
+    pub status: MpcStatus,
+    /// QP steps taken.
+    pub sqp_iterations: u32,
+    /// Q_v's diagonal this cycle, Eq. (13).
+    pub q_v: [f64; 6],
+    /// R's diagonal this cycle (thrust, δ_s, δ_r), Eq. (14).
+    pub r_weight: [f64; 3],
+    /// The returned plan's cost, Eq. (12) plus the slack penalties; NaN when `Failed`.
+    pub cost: f64,
+    pub times: PhaseTimes,
+}

@@ -1,0 +1,240 @@
+//! The SQP loop: from the previous plan shifted by one control period, Gauss-Newton steps on the
+//! condensed problem (finite-difference Jacobians of the horizon simulation), each QP solved by
+//! clarabel, each step accepted by a backtracking line search on the cost with its slack
+//! penalties; when no step length along the Gauss-Newton step lowers the cost, the step is
+//! recomputed with growing Levenberg-Marquardt damping.
+
+use std::time::{Duration, Instant};
+
+use eddy_simulator::{Actuators, Remus100};
+
+use crate::condense::{Iterate, QpData};
+use crate::config::{MpcConfig, MpcConfigError};
+use crate::cost::{Weights, N_ERR};
+use crate::horizon::{Candidate, Problem};
+use crate::plan::Moves;
+use crate::prediction::Predictor;
+use crate::qp::{Qp, QpFailure};
+use crate::weights::{body_disturbance, q_v, r_weight};
+use crate::{MpcInput, MpcOutput, MpcStatus, PhaseTimes};
+
+/// Levenberg-Marquardt damping levels tried in turn, relative to the Hessian's largest diagonal.
+const DAMPING: [f64; 4] = [0.0, 1e-3, 1e-1, 10.0];
+/// Backtracking line search: step fractions 1, ½, …, 2^−(LINE_SEARCH_TRIALS−1).
+const LINE_SEARCH_TRIALS: u32 = 5;
+
+/// How one cycle's iterations ended.
+enum Outcome {
+    Usable(MpcStatus),
+    Failed,
+}
+
+/// The environment-adaptive NMPC of Sec. 2.3.
+pub struct Mpc {
+    config: MpcConfig,
+    moves: Moves,
+    predictor: Predictor,
+    qp_data: QpData,
+    qp: Qp,
+    current: Candidate,
+    trial: Candidate,
+    /// The shifted previous plan: the start of the iterations and the fallback.
+    shifted: Vec<f64>,
+    step: Vec<f64>,
+    jac: Vec<f64>,
+    /// Normalised absolute commands of the last plan, if any.
+    plan: Vec<[f64; 3]>,
+    /// The same in physical units.
+    plan_commands: Vec<Actuators>,
+    has_plan: bool,
+    failures: u64,
+}
+
+impl Mpc {
+    /// An MPC for `config` on the nominal model `nominal` (used without current).
+    pub fn new(config: MpcConfig, nominal: Remus100) -> Result<Self, MpcConfigError> {
+        config.validate()?;
+        let moves = Moves::new(&config);
+        let predictor = Predictor::new(nominal, &config);
+        let qp_data = QpData::new(&moves);
+        let time_limit = config.time_budget.map_or(f64::INFINITY, |b| b.as_secs_f64());
+        let qp = Qp::new(&qp_data, time_limit);
+        Ok(Self {
+            moves,
+            predictor,
+            qp,
+            current: Candidate::new(&config),
+            trial: Candidate::new(&config),
+            shifted: vec![0.0; 3 * config.n_c],
+            step: vec![0.0; 3 * config.n_c],
+            jac: vec![0.0; 3 * config.n_c * N_ERR * config.n_p],
+            plan: vec![[0.0; 3]; config.n_c],
+            plan_commands: vec![Actuators::default(); config.n_c],
+            has_plan: false,
+            failures: 0,
+            qp_data,
+            config,
+        })
+    }
+
+    pub fn config(&self) -> &MpcConfig {
+        &self.config
+    }
+
+    /// The last cycle's plan: the command of each move (move j held for `move_blocks[j]`
+    /// prediction steps, the last one to the end of the horizon); all zero before the first
+    /// cycle.
+    pub fn plan(&self) -> &[Actuators] {
+        &self.plan_commands
+    }
+
+    /// Cycles that fell back to the shifted previous plan (failed QP, non-finite result or
+    /// invalid input).
+    pub fn failures(&self) -> u64 {
+        self.failures
+    }
+
+    /// One control cycle. Never fails: on a failed QP, a non-finite prediction or an invalid
+    /// input (reference not n_p long, non-finite state or disturbance) the command is the
+    /// shifted previous plan's, the status `Failed`, and [`Mpc::failures`] counts it.
+    pub fn solve(&mut self, input: &MpcInput) -> MpcOutput {
+        let started = Instant::now();
+        let mut times = PhaseTimes::default();
+        let d_body = body_disturbance(&input.x_hat.eta, &input.d_hat);
+        let (q_v, r_weight) = (q_v(&self.config.weights, &d_body), r_weight(&self.config.weights, &d_body));
+        let u0 = self.moves.normalise(input.actuators).unwrap_or(self.plan[0]);
+        self.start_from_shifted_plan(&u0);
+        let valid = input.reference.len() == self.config.n_p
+            && input.x_hat.is_finite()
+            && input.d_hat.iter().all(|v| v.is_finite())
+            && input.actuators.is_finite();
+        let (outcome, iterations) = if valid {
+            self.predictor.set_disturbance(&input.d_hat, &input.x_hat.eta);
+            let mut tracking = [0.0; N_ERR];
+            tracking[..6].copy_from_slice(&self.config.q_eta);
+            tracking[6..].copy_from_slice(&q_v);
+            let weights = Weights { tracking, effort: r_weight };
+            let problem = Problem::new(&self.predictor, &self.moves, &self.config.soft, input, u0, weights);
+            let mut parts = Parts {
+                mode_limits: self.config.mode.limits(),
+                budget: self.config.time_budget,
+                qp_data: &mut self.qp_data,
+                qp: &mut self.qp,
+                current: &mut self.current,
+                trial: &mut self.trial,
+                step: &mut self.step,
+                jac: &mut self.jac,
+            };
+            iterate(&mut parts, &problem, started, &mut times)
+        } else {
+            (Outcome::Failed, 0)
+        };
+        let status = match outcome {
+            Outcome::Usable(status) => status,
+            Outcome::Failed => {
+                self.failures += 1;
+                self.current.z.copy_from_slice(&self.shifted);
+                self.current.cost = f64::NAN;
+                MpcStatus::Failed
+            }
+        };
+        self.store_plan(&u0);
+        let command = self.config.limits.clamp(self.plan_commands[0], input.actuators);
+        MpcOutput { command, status, sqp_iterations: iterations, q_v, r_weight, cost: self.current.cost, times }
+    }
+
+    fn start_from_shifted_plan(&mut self, u0: &[f64; 3]) {
+        if !self.has_plan {
+            self.plan.fill(*u0);
+        }
+        self.moves.shift(&self.plan, u0, &mut self.current.z);
+        self.shifted.copy_from_slice(&self.current.z);
+    }
+
+    fn store_plan(&mut self, u0: &[f64; 3]) {
+        self.moves.absolute(u0, &self.current.z, &mut self.plan);
+        self.moves.physical(&self.plan, &mut self.plan_commands);
+        self.has_plan = true;
+    }
+}
+
+/// The mutable state the iterations work on.
+struct Parts<'a> {
+    mode_limits: (u32, f64),
+    budget: Option<Duration>,
+    qp_data: &'a mut QpData,
+    qp: &'a mut Qp,
+    current: &'a mut Candidate,
+    trial: &'a mut Candidate,
+    step: &'a mut Vec<f64>,
+    jac: &'a mut Vec<f64>,
+}
+
+fn timed<T>(slot: &mut Duration, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let r = f();
+    *slot += t.elapsed();
+    r
+}
+
+/// The SQP iterations from `p.current.z` (already shifted and projected); returns the outcome
+/// and the number of QP steps taken.
+fn iterate(p: &mut Parts, problem: &Problem, started: Instant, times: &mut PhaseTimes) -> (Outcome, u32) {
+    let (max_iter, tol) = p.mode_limits;
+    timed(&mut times.simulate, || problem.evaluate(p.current));
+    if !p.current.cost.is_finite() {
+        return (Outcome::Failed, 0);
+    }
+    for it in 0..max_iter {
+        if it > 0 && p.budget.is_some_and(|b| started.elapsed() >= b) {
+            return (Outcome::Usable(MpcStatus::TimeBudget), it);
+        }
+        timed(&mut times.linearise, || problem.linearise(p.current, p.trial, p.jac));
+        let iterate = Iterate { err: &p.current.err, jac: p.jac, z: &p.current.z, u0: &problem.u0 };
+        timed(&mut times.condense, || p.qp_data.assemble(&iterate, &problem.weights, problem.moves, problem.soft));
+        match damped_step(p, problem, times) {
+            Ok(Some(taken)) if taken > tol => {}
+            Ok(Some(_)) => return (Outcome::Usable(MpcStatus::Converged), it + 1),
+            // No descent even with the strongest damping: the plan so far is usable.
+            Ok(None) => return (Outcome::Usable(MpcStatus::IterationLimit), it + 1),
+            Err(QpFailure::TimeLimit) => return (Outcome::Usable(MpcStatus::TimeBudget), it + 1),
+            Err(QpFailure::Failed) => return (Outcome::Failed, it + 1),
+        }
+    }
+    (Outcome::Usable(MpcStatus::IterationLimit), max_iter)
+}
+
+/// One SQP step on the assembled QP: the Gauss-Newton step, and if no step length along it
+/// lowers the cost, Levenberg-Marquardt steps of growing damping. Returns the largest entry of
+/// the step taken, `None` if none was.
+fn damped_step(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> Result<Option<f64>, QpFailure> {
+    for mu in DAMPING {
+        p.qp_data.damp(mu);
+        let x = timed(&mut times.qp, || p.qp.solve(p.qp_data))?;
+        let n = p.step.len();
+        p.step.copy_from_slice(&x[..n]);
+        if let Some(alpha) = timed(&mut times.simulate, || line_search(p, problem)) {
+            return Ok(Some(alpha * p.step.iter().fold(0f64, |m, s| m.max(s.abs()))));
+        }
+    }
+    Ok(None)
+}
+
+/// Tries z + α δz for α = 1, ½, …; the first that lowers the cost becomes `p.current`.
+/// Returns the accepted α.
+fn line_search(p: &mut Parts, problem: &Problem) -> Option<f64> {
+    let mut alpha = 1.0;
+    for _ in 0..LINE_SEARCH_TRIALS {
+        for ((t, z), s) in p.trial.z.iter_mut().zip(&p.current.z).zip(p.step.iter()) {
+            *t = z + alpha * s;
+        }
+        problem.moves.project(&problem.u0, &mut p.trial.z);
+        problem.evaluate(p.trial);
+        if p.trial.cost < p.current.cost {
+            std::mem::swap(p.current, p.trial);
+            return Some(alpha);
+        }
+        alpha *= 0.5;
+    }
+    None
+}

@@ -1,0 +1,119 @@
+//! The paper's metrics: cross-track RMSE and IAE, depth RMSE, and the energy index of
+//! Eqs. (17)–(19). Pure accumulation, one sample per control period.
+
+use serde::{Deserialize, Serialize};
+
+/// Constants of the energy metric. The paper prints neither; these defaults are the plant
+/// spec's, and every report states the values it used.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnergyConstants {
+    /// Overall propulsion efficiency η_prop.
+    pub eta_prop: f64,
+    /// Steering conversion factor k_s (J / (rad²·s)).
+    pub k_s: f64,
+    /// |X_u|u|| (kg/m), the surge drag of Eq. (17).
+    pub x_uu: f64,
+}
+
+impl Default for EnergyConstants {
+    fn default() -> Self {
+        Self { eta_prop: 0.3, k_s: 1000.0, x_uu: 1.62 }
+    }
+}
+
+/// One control period's contribution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MetricSample {
+    pub cross_track: f64,
+    pub depth_error: f64,
+    /// Surge speed through the water u − u_c (m/s).
+    pub surge_relative: f64,
+    pub delta_s: f64,
+    pub delta_r: f64,
+}
+
+/// Running sums over a mission.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Metrics {
+    energy: EnergyConstants,
+    dt: f64,
+    steps: u64,
+    sum_e2: f64,
+    sum_abs_e: f64,
+    max_abs_e: f64,
+    sum_depth2: f64,
+    e_prop: f64,
+    e_steer: f64,
+}
+
+/// The totals, in the units of the paper's tables.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MetricsSummary {
+    pub steps: u64,
+    pub rmse_m: f64,
+    pub iae_ms: f64,
+    pub max_cross_track_m: f64,
+    pub depth_rmse_m: f64,
+    pub e_prop_j: f64,
+    pub e_steer_rad2s: f64,
+    pub e_total_j: f64,
+    pub eta_prop: f64,
+    pub k_s: f64,
+}
+
+impl Metrics {
+    pub fn new(energy: EnergyConstants, dt: f64) -> Self {
+        Self { energy, dt, ..Default::default() }
+    }
+
+    pub fn push(&mut self, s: &MetricSample) {
+        let e = s.cross_track.abs();
+        self.steps += 1;
+        self.sum_e2 += e * e;
+        self.sum_abs_e += e * self.dt;
+        self.max_abs_e = self.max_abs_e.max(e);
+        self.sum_depth2 += s.depth_error * s.depth_error;
+        let p_prop = self.energy.x_uu / self.energy.eta_prop * s.surge_relative.abs().powi(3); // Eq. (17)
+        self.e_prop += p_prop * self.dt;
+        self.e_steer += (s.delta_r * s.delta_r + s.delta_s * s.delta_s) * self.dt; // Eq. (18)
+    }
+
+    pub fn summary(&self) -> MetricsSummary {
+        let n = self.steps.max(1) as f64;
+        MetricsSummary {
+            steps: self.steps,
+            rmse_m: (self.sum_e2 / n).sqrt(),
+            iae_ms: self.sum_abs_e,
+            max_cross_track_m: self.max_abs_e,
+            depth_rmse_m: (self.sum_depth2 / n).sqrt(),
+            e_prop_j: self.e_prop,
+            e_steer_rad2s: self.e_steer,
+            e_total_j: self.e_prop + self.energy.k_s * self.e_steer, // Eq. (19)
+            eta_prop: self.energy.eta_prop,
+            k_s: self.energy.k_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sums_match_hand_computed_values() {
+        let mut m = Metrics::new(EnergyConstants::default(), 0.05);
+        for e in [3.0, -4.0] {
+            m.push(&MetricSample { cross_track: e, depth_error: 1.0, surge_relative: 2.0, delta_s: 0.1, delta_r: -0.2 });
+        }
+        let s = m.summary();
+        assert!((s.rmse_m - 12.5f64.sqrt()).abs() < 1e-12);
+        assert!((s.iae_ms - 7.0 * 0.05).abs() < 1e-12);
+        assert_eq!(s.max_cross_track_m, 4.0);
+        assert!((s.depth_rmse_m - 1.0).abs() < 1e-12);
+        let p = 1.62 / 0.3 * 8.0;
+        assert!((s.e_prop_j - 2.0 * p * 0.05).abs() < 1e-12);
+        assert!((s.e_steer_rad2s - 2.0 * 0.05 * 0.05).abs() < 1e-12);
+        assert!((s.e_total_j - (s.e_prop_j + 1000.0 * s.e_steer_rad2s)).abs() < 1e-9);
+    }
+}

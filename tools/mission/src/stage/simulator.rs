@@ -1,0 +1,94 @@
+//! The simulator stage: the plant publishes a Measurement, applies the Command of the same cycle,
+//! and records the period (truth beside the estimate) for `timeseries.csv` and the metrics.
+
+use eddy_mpc::guidance::Guidance;
+use eddy_shared_types::{Command, Header, Measurement};
+use eddy_simulator::{Actuators, Simulator, Truth};
+use nalgebra::Vector2;
+
+use crate::metrics::{MetricSample, Metrics, MetricsSummary};
+use crate::telemetry::TelemetryRow;
+
+/// The simulated vehicle and its recorder.
+pub struct SimulatorStage {
+    sim: Simulator,
+    /// A guidance of its own, fed the same measured positions as the controller's, so the
+    /// recorder knows the active segment without being told.
+    guidance: Guidance,
+    metrics: Metrics,
+    pending: Option<(Measurement, Truth)>,
+}
+
+impl SimulatorStage {
+    pub fn new(sim: Simulator, guidance: Guidance, metrics: Metrics) -> Self {
+        Self { sim, guidance, metrics, pending: None }
+    }
+
+    pub fn step_count(&self) -> u64 {
+        self.sim.plant().step_count()
+    }
+
+    /// True once the vehicle has passed the last waypoint.
+    pub fn complete(&self) -> bool {
+        self.guidance.complete()
+    }
+
+    pub fn metrics(&self) -> MetricsSummary {
+        self.metrics.summary()
+    }
+
+    /// The measurement of cycle k = the step count (draws the sensor noise once per cycle).
+    pub fn measure(&mut self) -> Measurement {
+        let m = self.sim.measure();
+        let sample = Measurement {
+            header: Header { seq: self.step_count(), sim_time_s: m.t, ..Header::default() },
+            eta: m.eta.into(),
+            nu: m.nu.into(),
+            actuators: m.actuators.to_array(),
+            flags: 0,
+            reserved: 0,
+        };
+        self.pending = Some((sample, self.sim.truth()));
+        sample
+    }
+
+    /// Applies `command` (the command of the cycle last measured) for one period and returns the
+    /// period's telemetry. `flags` marks failsafe or fallback periods.
+    pub fn apply(&mut self, command: &Command, flags: u32) -> TelemetryRow {
+        let (m, truth) = self.pending.take().expect("apply follows measure");
+        let here = self.guidance.update(&Vector2::new(m.eta[0], m.eta[1]));
+        let true_pos = Vector2::new(truth.state.eta[0], truth.state.eta[1]);
+        let path = self.guidance.path().locate(here.segment, &true_pos);
+        let act = Actuators::from_array(m.actuators);
+        self.metrics.push(&MetricSample {
+            cross_track: path.cross_track,
+            depth_error: truth.state.eta[2] - self.guidance.path().depth,
+            surge_relative: truth.state.nu[0] - truth.current_surge,
+            delta_s: act.delta_s,
+            delta_r: act.delta_r,
+        });
+        self.sim.step(Actuators::from_array(command.u_c));
+        let totals = self.metrics.summary();
+        TelemetryRow {
+            t: m.header.sim_time_s,
+            eta: truth.state.eta.into(),
+            nu: truth.state.nu.into(),
+            thrust: act.thrust,
+            delta_s: act.delta_s,
+            delta_r: act.delta_r,
+            cross_track: path.cross_track,
+            segment: path.segment,
+            d_true: truth.d.into(),
+            d_hat: command.d_hat_used,
+            q_v: command.q_v,
+            r_weight: command.r_weight,
+            command: command.u_c,
+            mpc_status: command.status,
+            sqp_iterations: command.sqp_iterations,
+            flags,
+            generation: command.header.generation,
+            e_total: totals.e_total_j,
+            e_steer: totals.e_steer_rad2s,
+        }
+    }
+}
