@@ -8,6 +8,9 @@
 //!           \------------------Measurement--------->/
 //! ```
 //!
+//! and, once the simulator has applied the command, it publishes the cycle's
+//! [`Cycle`] record with every stage stamp for the latency tool.
+//!
 //! Every sample is `#[repr(C)]`, contains only `u32`/`u64`/`f64` scalars and
 //! arrays (no heap, no pointers), has no implicit padding bytes and starts
 //! with a [`Header`]. Its size and alignment are pinned by compile-time
@@ -19,18 +22,20 @@
 //! header's `seq` through a [`SeqGuard`] before using it.
 
 mod command;
+mod cycle;
 mod estimate;
 mod header;
 mod measurement;
 pub mod validate;
 
 pub use command::{Command, MpcStatus};
+pub use cycle::Cycle;
 pub use estimate::{Estimate, ObserverKind};
 pub use header::{monotonic_ns, Header, StageStamps, LAYOUT_VERSION};
 pub use measurement::Measurement;
 pub use validate::{SampleError, SeqGuard};
 
-/// Common interface of the three samples.
+/// Common interface of the samples.
 pub trait Sample {
     /// Suffix of the iceoryx2 service name this sample is published on,
     /// e.g. `"measurement"`; the full name is built by the processes.
@@ -81,12 +86,18 @@ mod tests {
                 <Measurement as ZeroCopySend>::type_name(),
                 <Estimate as ZeroCopySend>::type_name(),
                 <Command as ZeroCopySend>::type_name(),
+                <Cycle as ZeroCopySend>::type_name(),
             ]
         };
         let prefix = format!("eddy::v{LAYOUT_VERSION}::");
         assert_eq!(
             names.map(|n| n.strip_prefix(&prefix)),
-            [Some("Measurement"), Some("Estimate"), Some("Command"),]
+            [
+                Some("Measurement"),
+                Some("Estimate"),
+                Some("Command"),
+                Some("Cycle")
+            ]
         );
     }
 
@@ -98,13 +109,19 @@ mod tests {
         is_iceoryx2_payload::<Measurement>();
         is_iceoryx2_payload::<Estimate>();
         is_iceoryx2_payload::<Command>();
+        is_iceoryx2_payload::<Cycle>();
     }
 
     #[test]
     fn service_suffixes_are_distinct() {
         assert_eq!(
-            [Measurement::SERVICE, Estimate::SERVICE, Command::SERVICE],
-            ["measurement", "estimate", "command"]
+            [
+                Measurement::SERVICE,
+                Estimate::SERVICE,
+                Command::SERVICE,
+                Cycle::SERVICE
+            ],
+            ["measurement", "estimate", "command", "cycle"]
         );
     }
 }

@@ -3,6 +3,7 @@
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::ipc;
+use iceoryx2::service::port_factory::{publish_subscribe, PortFactory as _};
 
 use crate::channel::{Channel, Payload};
 use crate::error::iceoryx;
@@ -13,10 +14,11 @@ use crate::{IpcError, Listener, Wakeable};
 pub struct Inbox<T: Payload> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener,
+    service: publish_subscribe::PortFactory<ipc::Service, T, ()>,
 }
 
 impl<T: Payload> Inbox<T> {
-    pub(crate) fn new(channel: &Channel<T>) -> Result<Self, IpcError> {
+    pub(crate) fn new(channel: Channel<T>) -> Result<Self, IpcError> {
         let what = || format!("creating a {} inbox", T::SERVICE);
         Ok(Self {
             subscriber: channel
@@ -29,7 +31,13 @@ impl<T: Payload> Inbox<T> {
                 .listener_builder()
                 .create()
                 .map_err(iceoryx(what()))?,
+            service: channel.pubsub,
         })
+    }
+
+    /// How many publishers the service has now (all processes).
+    pub fn publishers(&self) -> usize {
+        self.service.dynamic_config().number_of_publishers()
     }
 
     /// Calls `f` on every sample received since the last call, reading each

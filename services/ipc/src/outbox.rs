@@ -4,6 +4,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::ipc;
+use iceoryx2::service::port_factory::{publish_subscribe, PortFactory as _};
 
 use crate::channel::{Channel, Payload};
 use crate::error::iceoryx;
@@ -14,10 +15,11 @@ use crate::IpcError;
 pub struct Outbox<T: Payload> {
     publisher: Publisher<ipc::Service, T, ()>,
     notifier: Notifier<ipc::Service>,
+    service: publish_subscribe::PortFactory<ipc::Service, T, ()>,
 }
 
 impl<T: Payload> Outbox<T> {
-    pub(crate) fn new(channel: &Channel<T>) -> Result<Self, IpcError> {
+    pub(crate) fn new(channel: Channel<T>) -> Result<Self, IpcError> {
         let what = || format!("creating a {} outbox", T::SERVICE);
         Ok(Self {
             publisher: channel
@@ -30,7 +32,13 @@ impl<T: Payload> Outbox<T> {
                 .notifier_builder()
                 .create()
                 .map_err(iceoryx(what()))?,
+            service: channel.pubsub,
         })
+    }
+
+    /// How many subscribers the service has now (all processes, this one's included).
+    pub fn subscribers(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
     }
 
     /// Loans a `T::default()` sample in shared memory, lets `fill` write it

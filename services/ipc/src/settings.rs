@@ -1,7 +1,7 @@
 //! The limits every service of the stack is created with.
 
 /// Settings of each of the stack's services (measurement, estimate,
-/// command).
+/// command, cycle).
 ///
 /// The supervisor creates the services with these values; every other
 /// participant passes the same struct when it opens them, and iceoryx2 then

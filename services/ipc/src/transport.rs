@@ -1,6 +1,6 @@
 //! One process's connection to one run: its iceoryx2 `Config` and `Node`.
 
-use eddy_shared_types::{Command, Estimate, Measurement};
+use eddy_shared_types::{Command, Cycle, Estimate, Measurement};
 use iceoryx2::config::Config;
 use iceoryx2::node::{Node, NodeBuilder};
 use iceoryx2::prelude::{ipc, FileName, Path, SemanticString, SignalHandlingMode};
@@ -33,6 +33,7 @@ pub struct StackServices {
     _measurement: Channel<Measurement>,
     _estimate: Channel<Estimate>,
     _command: Channel<Command>,
+    _cycle: Channel<Cycle>,
 }
 
 /// What [`Transport::cleanup_dead_nodes`] did.
@@ -60,7 +61,7 @@ impl Transport {
         })
     }
 
-    /// Creates the run's measurement, estimate and command channels with
+    /// Creates the run's measurement, estimate, command and cycle channels with
     /// `settings`. Only the supervisor calls this, once, before it starts the
     /// other processes; it fails if a service already exists (a leftover of
     /// a killed run: [`crate::remove_run_files`] first).
@@ -69,19 +70,20 @@ impl Transport {
             _measurement: self.channel(settings, Opening::Create)?,
             _estimate: self.channel(settings, Opening::Create)?,
             _command: self.channel(settings, Opening::Create)?,
+            _cycle: self.channel(settings, Opening::Create)?,
         })
     }
 
     /// A publisher of `T` on `<run>/<T::SERVICE>`. The service is opened with
     /// `settings` as minimum requirements, or created if it does not exist.
     pub fn outbox<T: Payload>(&self, settings: &StackSettings) -> Result<Outbox<T>, IpcError> {
-        Outbox::new(&self.channel(settings, Opening::OpenOrCreate)?)
+        Outbox::new(self.channel(settings, Opening::OpenOrCreate)?)
     }
 
     /// A subscriber of `T` on `<run>/<T::SERVICE>`; opened like
     /// [`Transport::outbox`].
     pub fn inbox<T: Payload>(&self, settings: &StackSettings) -> Result<Inbox<T>, IpcError> {
-        Inbox::new(&self.channel(settings, Opening::OpenOrCreate)?)
+        Inbox::new(self.channel(settings, Opening::OpenOrCreate)?)
     }
 
     /// Removes the resources of the run's dead nodes (processes that died

@@ -11,6 +11,9 @@ pub const USAGE: u8 = 2;
 /// The output directory cannot be used: it already holds results (and `--force` was not
 /// given), or it cannot be created.
 pub const OUTPUT_DIR: u8 = 3;
+/// `eddy up` was given a run name a live supervisor owns, or `eddy status` / `eddy down`
+/// found no live run by the name (or several and no name).
+pub const RUN_NAME: u8 = 4;
 
 /// The exit-code table shown at the end of every `--help`.
 pub const HELP: &str = "\
@@ -18,7 +21,8 @@ Exit codes:
   0  success
   1  runtime failure (the run diverged, or its results could not be written)
   2  usage or configuration error (unknown flag, value out of range); nothing was run
-  3  output directory error (it holds results and --force was not given, or cannot be created)";
+  3  output directory error (it holds results and --force was not given, or cannot be created)
+  4  run name error (up: the name is in use by a live run; status, down: no such live run)";
 
 /// An error with the exit code of its fault class.
 #[derive(Debug)]
@@ -28,6 +32,21 @@ pub struct Failure {
 }
 
 impl Failure {
+    /// A configuration error found after parsing (a scenario file, a launch file).
+    pub fn usage(error: anyhow::Error) -> Self {
+        Self {
+            code: USAGE,
+            error,
+        }
+    }
+
+    pub fn run_name(error: anyhow::Error) -> Self {
+        Self {
+            code: RUN_NAME,
+            error,
+        }
+    }
+
     pub fn output_dir(error: anyhow::Error) -> Self {
         Self {
             code: OUTPUT_DIR,

@@ -6,6 +6,8 @@ mod exit;
 mod output;
 mod parse;
 mod plot;
+mod report;
+mod supervisor;
 
 use std::process::ExitCode;
 
@@ -22,6 +24,14 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Maneuver(command::maneuver::Maneuver),
+    Mission(command::mission::MissionArgs),
+    Compare(command::compare::CompareArgs),
+    Up(command::up::UpArgs),
+    Status(command::status::StatusArgs),
+    Down(command::down::DownArgs),
+    Latency(command::latency::LatencyArgs),
+    #[command(subcommand, hide = true)]
+    Node(command::node::Node),
 }
 
 fn main() -> ExitCode {
@@ -29,8 +39,18 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(error) => return exit::usage(error),
     };
+    if let Command::Node(node) = &cli.command {
+        return command::node::run(node);
+    }
     let outcome = match &cli.command {
         Command::Maneuver(args) => command::maneuver::run(args),
+        Command::Mission(args) => command::mission::run(args),
+        Command::Compare(args) => command::compare::run(args),
+        Command::Up(args) => command::up::run(args),
+        Command::Status(args) => command::status::run(args),
+        Command::Down(args) => command::down::run(args),
+        Command::Latency(args) => command::latency::run(args),
+        Command::Node(_) => unreachable!("dispatched above"),
     };
     exit::report(outcome)
 }

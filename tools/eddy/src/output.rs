@@ -49,8 +49,8 @@ pub fn write_csv<const N: usize>(
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// Writes `value` as pretty-printed JSON.
-pub fn write_json(path: &Path, value: &serde_json::Value) -> anyhow::Result<()> {
+/// Writes `value` as pretty-printed JSON, its fields in declaration order.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(value)?;
     fs::write(path, text + "\n").with_context(|| format!("cannot write {}", path.display()))
 }

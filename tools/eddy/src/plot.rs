@@ -1,5 +1,5 @@
-//! PNG figures drawn with plotters: a 2-D track (East on x, North on y, equal scale) and a grid
-//! of time-series panels. Text uses DejaVu Sans embedded in the binary (crate `dejavu`, through
+//! PNG figures drawn with plotters: a 2-D track (East on x, North on y, equal scale), a grid
+//! of time-series panels, and latency percentile curves on log–log axes. Text uses DejaVu Sans embedded in the binary (crate `dejavu`, through
 //! plotters' `ab_glyph` feature), so no system fonts, fontconfig or freetype are needed.
 
 use std::ops::Range;
@@ -7,12 +7,16 @@ use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{anyhow, Context};
+use plotters::coord::ranged1d::Ranged;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
 /// A drawing area of a PNG figure.
 pub type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+/// A 2-D chart on a PNG figure, with axes `X` and `Y` (linear or logarithmic).
+type Chart<'a, X, Y> = ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>;
 
 /// One named curve: (x, y) points in data units.
 pub struct Line<'a> {
@@ -27,11 +31,13 @@ pub struct Panel<'a> {
     pub lines: Vec<Line<'a>>,
 }
 
-const COLORS: [RGBColor; 4] = [
+const COLORS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
 ];
 const CAPTION: u32 = 20;
 const MARGIN: u32 = 12;
@@ -68,6 +74,52 @@ pub fn track(area: &Area, title: &str, lines: &[Line]) -> anyhow::Result<()> {
         |plot| equal_scale(x, y, plot),
         lines,
     )
+}
+
+/// A 3-D track: the path's (East, North) waypoints at `path_height` and the vehicle's points
+/// (East, height = −depth, North), in metres.
+pub fn track3d(area: &Area, title: &str, path_en: &[(f64, f64)], vehicle: &[(f64, f64, f64)], path_height: f64) -> anyhow::Result<()> {
+    let path: Vec<(f64, f64, f64)> = path_en.iter().map(|&(e, n)| (e, path_height, n)).collect();
+    let all = || path.iter().chain(vehicle);
+    let x = span(all().map(|p| p.0));
+    let y = span(all().map(|p| p.1));
+    let z = span(all().map(|p| p.2));
+    let widen = |r: Range<f64>| r.start - 1.0..r.end + 1.0;
+    let area = area.titled(title, ("sans-serif", CAPTION)).map_err(plot_error)?;
+    let mut chart = ChartBuilder::on(&area)
+        .margin(MARGIN)
+        .build_cartesian_3d(widen(x), widen(y), widen(z))
+        .map_err(plot_error)?;
+    chart.with_projection(|mut p| {
+        p.pitch = 0.5;
+        p.yaw = 0.6;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .label_style(("sans-serif", 14))
+        .x_formatter(&|v| format!("E {v:.0}"))
+        .y_formatter(&|v| format!("{v:.0} m"))
+        .z_formatter(&|v| format!("N {v:.0}"))
+        .draw()
+        .map_err(plot_error)?;
+    for (i, (label, points)) in [("path", &path), ("vehicle", &vehicle.to_vec())].into_iter().enumerate() {
+        let color = COLORS[i];
+        chart
+            .draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(2)))
+            .map_err(plot_error)?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(plot_error)?;
+    Ok(())
 }
 
 /// `panels` in a grid of `cols` columns, each against time (s) on its x axis.
@@ -118,27 +170,85 @@ fn chart(
         .axis_desc_style(("sans-serif", 16))
         .draw()
         .map_err(plot_error)?;
+    draw_lines(&mut chart, lines)?;
+    if lines.len() > 1 {
+        legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+    }
+    Ok(())
+}
+
+/// Latency percentile curves as HdrHistogram's plots draw them, on log–log axes: each line's
+/// points are (1/(1−p), µs), the x axis labelled with the percentile p; `limit` (label, µs)
+/// is drawn as a dashed horizontal line.
+pub fn percentiles(area: &Area, title: &str, lines: &[Line], (limit_label, limit): (&str, f64)) -> anyhow::Result<()> {
+    let points = || lines.iter().flat_map(|l| &l.points);
+    let x = 1.0..span(points().map(|p| p.0)).end.max(100.0);
+    let y = span(points().map(|p| p.1).chain([limit]));
+    let area = area.titled(title, ("sans-serif", CAPTION)).map_err(plot_error)?;
+    let mut chart = ChartBuilder::on(&area)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABEL_AREA)
+        .y_label_area_size(Y_LABEL_AREA)
+        .build_cartesian_2d(x.clone().log_scale(), (y.start.max(0.1) / 2.0..y.end * 2.0).log_scale())
+        .map_err(plot_error)?;
+    chart
+        .configure_mesh()
+        .x_desc("percentile")
+        .y_desc("latency (µs)")
+        .x_label_formatter(&|v| percentile_label(*v))
+        .y_label_formatter(&|v| if *v >= 1.0 { format!("{v:.0}") } else { format!("{v:.2}") })
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .draw()
+        .map_err(plot_error)?;
+    draw_lines(&mut chart, lines)?;
+    chart
+        .draw_series(DashedLineSeries::new([(x.start, limit), (x.end, limit)], 10, 6, BLACK.stroke_width(2)))
+        .map_err(plot_error)?
+        .label(limit_label)
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    legend(&mut chart, SeriesLabelPosition::LowerRight)
+}
+
+/// The percentile p of an x coordinate 1/(1−p), as "99.9%": as many decimals as the nines need.
+fn percentile_label(x: f64) -> String {
+    let decimals = (x.log10().floor() as usize).saturating_sub(1);
+    let text = format!("{:.*}", decimals, 100.0 * (1.0 - 1.0 / x));
+    let text = if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.') } else { &text };
+    format!("{text}%")
+}
+
+/// Draws `lines` in the palette's colours, each with a legend entry.
+fn draw_lines<X, Y>(chart: &mut Chart<'_, X, Y>, lines: &[Line]) -> anyhow::Result<()>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
     for (i, line) in lines.iter().enumerate() {
         let color = COLORS[i % COLORS.len()];
         chart
-            .draw_series(LineSeries::new(
-                line.points.iter().copied(),
-                color.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(line.points.iter().copied(), color.stroke_width(2)))
             .map_err(plot_error)?
             .label(line.label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    if lines.len() > 1 {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(plot_error)?;
-    }
     Ok(())
+}
+
+/// The legend of the labelled series drawn so far, at `position`.
+fn legend<X, Y>(chart: &mut Chart<'_, X, Y>, position: SeriesLabelPosition) -> anyhow::Result<()>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(plot_error)
 }
 
 /// The range of one coordinate (`pick`) over all points, widened by 5 % on each side, or by
@@ -192,6 +302,12 @@ mod tests {
         assert_eq!(y, -2.5..2.5);
         let (x, y) = equal_scale(0.0..1.0, 0.0..30.0, (100, 300));
         assert_eq!((x, y), (-4.5..5.5, 0.0..30.0));
+    }
+
+    #[test]
+    fn percentile_labels_show_the_nines() {
+        let labels: Vec<String> = [1.0, 2.0, 10.0, 20.0, 100.0, 200.0, 1e3, 1e4].map(percentile_label).into();
+        assert_eq!(labels, ["0%", "50%", "90%", "95%", "99%", "99.5%", "99.9%", "99.99%"]);
     }
 
     #[test]

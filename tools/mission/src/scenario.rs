@@ -247,6 +247,14 @@ mod tests {
     }
 
     #[test]
+    fn the_documented_example_parses() {
+        let s = Scenario::from_toml(include_str!("../scenarios/example.toml")).unwrap();
+        assert_eq!(s.current, CurrentSpec::Constant { speed_m_s: 1.0, direction_deg: 90.0 });
+        assert_eq!(s.noise.seed, 7);
+        assert_eq!(s.controller.omega0, Some(1.5));
+    }
+
+    #[test]
     fn wrong_keys_and_values_are_named() {
         let unknown = Scenario::from_toml("depht_m = 40\n").unwrap_err().to_string();
         assert!(unknown.contains("depht_m"), "{unknown}");

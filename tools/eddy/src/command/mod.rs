@@ -2,3 +2,10 @@
 //! and its `run` function.
 
 pub mod maneuver;
+pub mod mission;
+pub mod compare;
+pub mod node;
+pub mod up;
+pub mod status;
+pub mod down;
+pub mod latency;

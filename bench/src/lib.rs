@@ -1,0 +1,8 @@
+//! Benchmarks of the stack's transport (`cargo run --release -p eddy-bench --bin ipc_hops`):
+//! the processes of a [`Topology`] pass the real samples around a ring over a [`Link`], either
+//! eddy-ipc (iceoryx2 shared memory) or a Unix-domain-socket baseline that sends the samples'
+//! bytes, and the first process measures each lap from the samples' monotonic stamps.
+
+pub mod link;
+pub mod measure;
+pub mod topology;

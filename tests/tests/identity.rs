@@ -1,0 +1,56 @@
+//! In lockstep, `eddy up` flies exactly what `eddy mission` flies in one process:
+//! timeseries.csv byte for byte, metrics.json equal in every field but the solve times.
+
+use std::fs;
+use std::path::Path;
+use std::process::Command;
+
+use eddy_tests::{eddy, Run};
+use serde_json::Value;
+
+const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "200"];
+
+fn assert_identical(controller: &str) {
+    let run = Run::new();
+    let mission = run.dir.join("mission");
+    let status = Command::new(eddy())
+        .args(["mission", "--quiet", "--controller", controller, "--out"])
+        .arg(&mission)
+        .args(MISSION)
+        .status()
+        .expect("running eddy mission");
+    assert!(status.success(), "eddy mission: {status}");
+    let status = run.up(&["--mode", "lockstep", "--controller", controller]).args(MISSION).status().expect("running eddy up");
+    assert!(status.success(), "eddy up: {status}");
+    let (ours, theirs) = (read(&run.out().join("timeseries.csv")), read(&mission.join("timeseries.csv")));
+    assert!(ours.lines().count() > 1000, "{controller}: only {} lines", ours.lines().count());
+    assert!(ours == theirs, "{controller}: timeseries.csv differs from eddy mission's");
+    assert_eq!(metrics(&run.out()), metrics(&mission), "{controller}: metrics.json differs");
+    assert!(run.files().is_empty(), "{controller}: left behind {:?}", run.files());
+}
+
+fn read(path: &Path) -> String {
+    fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// metrics.json without its wall-clock `solve_ms`.
+fn metrics(dir: &Path) -> Value {
+    let mut metrics: Value = serde_json::from_str(&read(&dir.join("metrics.json"))).expect("metrics.json");
+    metrics.as_object_mut().expect("an object").remove("solve_ms").expect("solve_ms");
+    metrics
+}
+
+#[test]
+fn fteso_mpc_flies_as_eddy_mission() {
+    assert_identical("fteso-mpc");
+}
+
+#[test]
+fn leso_mpc_flies_as_eddy_mission() {
+    assert_identical("leso-mpc");
+}
+
+#[test]
+fn mpc_flies_as_eddy_mission() {
+    assert_identical("mpc");
+}

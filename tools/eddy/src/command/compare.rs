@@ -1,0 +1,149 @@
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use eddy_mission::{ControllerKind, MissionConfig, Scenario};
+use indicatif::MultiProgress;
+
+use crate::command::mission::{fly, progress_bar};
+use crate::exit::{self, Failure};
+use crate::output;
+use crate::plot::{self, Line, Panel};
+use crate::report::{MetricsFile, MissionLog};
+
+/// Run the paper's comparison: 3 scenarios × 3 controllers, in parallel.
+///
+/// Flies current30, current120 and vortex with fteso-mpc, leso-mpc and mpc (9 missions, as
+/// many at once as there are cores), each into --out/<scenario>-<controller>/ with the files
+/// of `eddy mission`, then writes:
+///   summary.md    Tables 3–5 in the paper's layout, our numbers beside the paper's, with
+///                 the η_prop and k_s used
+///   summary.json  the 9 metrics.json objects
+///   <scenario>-track.png, <scenario>-cross_track.png   the three controllers overlaid
+#[derive(Debug, clap::Args)]
+#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+pub struct CompareArgs {
+    /// Output directory
+    #[arg(long, value_name = "DIR", default_value = "out/compare")]
+    out: PathBuf,
+    /// Mission time limit (s) for every run, overriding the scenarios'; > 0
+    #[arg(long, value_name = "S", value_parser = crate::parse::positive("s"))]
+    duration: Option<f64>,
+    /// Overwrite results already in --out
+    #[arg(long)]
+    force: bool,
+    /// No progress bars
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// One controller's row of the paper's tables: RMSE (m), IAE (m·s), total energy (J).
+type PaperRow = (f64, f64, f64);
+
+/// The paper's Tables 3–5, per scenario and controller.
+const PAPER: [(&str, [PaperRow; 3]); 3] = [
+    ("current30", [(19.07, 23_294.61, 4.4e4), (22.03, 26_556.20, 4.9e4), (66.95, 228_815.41, 5.3e4)]),
+    ("current120", [(41.22, 60_662.67, 5.7e4), (57.50, 98_275.54, 6.2e4), (75.98, 267_536.32, 7.2e4)]),
+    ("vortex", [(29.95, 41_047.84, 2.8e4), (33.78, 65_913.85, 3.5e4), (110.4, 193_479.39, 5.5e4)]),
+];
+
+pub fn run(args: &CompareArgs) -> Result<(), Failure> {
+    output::prepare_dir(&args.out, "summary.json", args.force)?;
+    let mut jobs = Vec::new();
+    for name in Scenario::BUILTIN {
+        let mut scenario = Scenario::builtin(name).map_err(|e| Failure::usage(e.into()))?;
+        if let Some(d) = args.duration {
+            scenario.duration_s = d;
+        }
+        for controller in ControllerKind::ALL {
+            let dir = args.out.join(format!("{name}-{controller}"));
+            output::prepare_dir(&dir, "timeseries.csv", args.force)?;
+            jobs.push((MissionConfig::new(scenario.clone(), controller), dir));
+        }
+    }
+    let logs = fly_all(jobs, args.quiet)?;
+    let metrics: Vec<MetricsFile> = logs.iter().map(MissionLog::metrics_file).collect();
+    output::write_json(&args.out.join("summary.json"), &serde_json::to_value(&metrics).map_err(anyhow::Error::from)?)?;
+    std::fs::write(args.out.join("summary.md"), summary_markdown(&metrics)).map_err(anyhow::Error::from)?;
+    for name in Scenario::BUILTIN {
+        let runs: Vec<&MissionLog> = logs.iter().filter(|l| l.scenario == name).collect();
+        overlay(&args.out, name, &runs)?;
+    }
+    print!("{}", summary_markdown(&metrics));
+    Ok(())
+}
+
+/// Flies every job on a pool of one worker per core; results come back in job order.
+fn fly_all(jobs: Vec<(MissionConfig, PathBuf)>, quiet: bool) -> Result<Vec<MissionLog>, Failure> {
+    let bars = MultiProgress::new();
+    let queue = Mutex::new(jobs.into_iter().enumerate().collect::<Vec<_>>());
+    let results = Mutex::new(Vec::new());
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| loop {
+                let Some((i, (config, dir))) = queue.lock().expect("queue").pop() else { break };
+                let label = format!("{} {}", config.scenario.name, config.controller);
+                let bar = bars.add(progress_bar(&label, quiet));
+                let outcome = fly(config, &bar).and_then(|log| log.write(&dir).map(|()| log).map_err(Failure::from));
+                results.lock().expect("results").push((i, outcome));
+            });
+        }
+    });
+    let mut results = results.into_inner().expect("results");
+    results.sort_by_key(|(i, _)| *i);
+    results.into_iter().map(|(_, r)| r).collect()
+}
+
+fn summary_markdown(metrics: &[MetricsFile]) -> String {
+    let mut md = String::from("# eddy compare: the paper's Tables 3–5\n\n");
+    let first = metrics.first();
+    let _ = writeln!(
+        md,
+        "Energy constants used: η_prop = {}, k_s = {} J/(rad²·s) (the paper prints neither). \
+         Paper values are from its MATLAB runs.\n",
+        first.map_or(0.0, |m| m.metrics.eta_prop),
+        first.map_or(0.0, |m| m.metrics.k_s)
+    );
+    for (table, (scenario, paper)) in (3..).zip(PAPER) {
+        let _ = writeln!(md, "## Table {table}: {scenario}\n");
+        let _ = writeln!(md, "| Controller | completed | time (s) | RMSE (m) | paper | IAE (m·s) | paper | E_steer (rad²·s) | Total energy (J) | paper | Improvement vs. MPC (%) | paper |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let row_of = |c: ControllerKind| metrics.iter().find(|m| m.scenario == scenario && m.controller == c.name());
+        let mpc_energy = row_of(ControllerKind::Mpc).map(|m| m.metrics.e_total_j);
+        for (controller, p) in ControllerKind::ALL.into_iter().zip(paper) {
+            let Some(m) = row_of(controller) else { continue };
+            let ours = mpc_energy.filter(|_| controller != ControllerKind::Mpc).map(|e| format!("{:.2}", 100.0 * (1.0 - m.metrics.e_total_j / e)));
+            let theirs = (controller != ControllerKind::Mpc).then(|| format!("{:.2}", 100.0 * (1.0 - p.2 / paper[2].2)));
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.1} | {:.2} | {:.2} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.1e} | {} | {} |",
+                controller.name().to_uppercase(),
+                if m.completed { "yes" } else { "**no**" },
+                m.mission_time_s,
+                m.metrics.rmse_m,
+                p.0,
+                m.metrics.iae_ms,
+                p.1,
+                m.metrics.e_steer_rad2s,
+                m.metrics.e_total_j,
+                p.2,
+                ours.unwrap_or_else(|| "-".into()),
+                theirs.unwrap_or_else(|| "-".into()),
+            );
+        }
+        md.push('\n');
+    }
+    md
+}
+
+/// The three controllers' tracks and cross-track errors in one scenario, overlaid.
+fn overlay(dir: &Path, scenario: &str, runs: &[&MissionLog]) -> anyhow::Result<()> {
+    let Some(first) = runs.first() else { return Ok(()) };
+    let mut tracks = vec![Line { label: "path", points: first.waypoints_en.iter().map(|p| (p[0], p[1])).collect() }];
+    tracks.extend(runs.iter().map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.eta[1], x.eta[0])).collect() }));
+    plot::png(&dir.join(format!("{scenario}-track.png")), (1000, 1000), |a| plot::track(a, scenario, &tracks))?;
+    let lines = runs.iter().map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.t, x.cross_track)).collect() }).collect();
+    let panel = [Panel { title: "cross-track error e_y", y_label: "m", lines }];
+    plot::png(&dir.join(format!("{scenario}-cross_track.png")), (1400, 500), |a| plot::panels(a, &panel, 1))
+}

@@ -1,0 +1,164 @@
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{anyhow, Context};
+use eddy_ipc::RunName;
+use eddy_mission::{ControllerKind, MissionConfig};
+use eddy_runtime::ClockMode;
+
+use crate::command::mission::load_scenario;
+use crate::exit::{self, Failure};
+use crate::output;
+use crate::report::{MissionLog, RunFile};
+use crate::supervisor::launch::{self, Launch};
+use crate::supervisor::{self, registry, Ending, Outcome, Plan};
+
+/// Run the stack: simulator, observer and MPC as processes of their own, supervised.
+///
+/// Starts `eddy node observer`, `eddy node mpc` and `eddy node simulator` (the simulator
+/// waits for the others, then flies) over iceoryx2 services of the run's own, restarts an
+/// observer or MPC that dies as the launch file says, and stops everything in order when the
+/// mission ends, on Ctrl-C / SIGTERM, or on `eddy down`: the simulator first (it flushes its
+/// files), every process within 1 s. Whatever an earlier run of the same name left behind
+/// (its processes killed, even by SIGKILL) is removed before the start, and nothing of the
+/// run is left in /dev/shm or /tmp/iceoryx2 after it. `eddy status` and `eddy down` find the
+/// run by its name while it runs.
+///
+/// The built-in launch file flies the paper's vortex scenario with FTESO-MPC in lockstep to
+/// the end of the mission; the README shows it with every key. The flags below override its
+/// [run] table. In lockstep the results equal those of `eddy mission` with the same
+/// arguments (timeseries.csv byte for byte); in realtime the simulator steps every 50 ms.
+///
+/// Writes into --out:
+///   timeseries.csv   as `eddy mission` (written by the simulator as it flies, so a stopped
+///                    run leaves complete rows)
+///   timing.csv       per cycle: step, the MPC's solve_us, cycle_us (measurement published
+///                    to command received)
+///   run.json         completed, steps, mode, failsafe / missed-deadline / fallback /
+///                    rejected / stale counts, MPC failures, metrics
+///   metrics.json and the figures, as `eddy mission`
+#[derive(Debug, clap::Args)]
+#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+pub struct UpArgs {
+    /// Launch file (TOML) [default: the built-in one]
+    #[arg(long, value_name = "FILE.toml")]
+    launch: Option<PathBuf>,
+    /// current30, current120, vortex, or a scenario .toml file [default: the launch file's]
+    #[arg(long)]
+    scenario: Option<String>,
+    /// mpc (no observer), leso-mpc or fteso-mpc [default: the launch file's]
+    #[arg(long)]
+    controller: Option<ControllerKind>,
+    /// lockstep or realtime [default: the launch file's]
+    #[arg(long, value_enum)]
+    mode: Option<ClockMode>,
+    /// Mission time limit (s), > 0 [default: the launch file's, else the scenario's]
+    #[arg(long, value_name = "S", value_parser = crate::parse::positive("s"))]
+    duration: Option<f64>,
+    /// Name of the run, [a-z0-9-], at most 20 characters [default: up-<hhmmss>-<n>, printed]
+    #[arg(long, value_name = "NAME", value_parser = run_name)]
+    run: Option<RunName>,
+    /// Output directory [default: out/up-<run>; out/<run> if the name starts with up-]
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Overwrite results already in --out
+    #[arg(long)]
+    force: bool,
+}
+
+fn run_name(s: &str) -> Result<RunName, String> {
+    RunName::new(s).map_err(|e| e.to_string())
+}
+
+pub fn run(args: &UpArgs) -> Result<(), Failure> {
+    let started = Instant::now();
+    let plan = plan(args)?;
+    output::prepare_dir(&plan.out, "timeseries.csv", args.force)?;
+    let entry = registry::claim(&plan.run)?;
+    let run = &plan.run;
+    println!(
+        "eddy up: run {run}: {} / {}, {}; `eddy status --run {run}`, `eddy down --run {run}`",
+        plan.mission.scenario.name,
+        plan.mission.controller,
+        plan.mode.name()
+    );
+    let outcome = supervisor::run(&plan, &entry)?;
+    let results = MissionLog::read_stack(&plan.out, &plan.mission.scenario, plan.mission.controller.name())
+        .and_then(|(log, file)| log.write_derived(&plan.out).map(|()| (log, file)));
+    drop(entry);
+    let failure = match &outcome.ending {
+        Ending::Failed(why) => Some(anyhow!("run {run}: {why}")),
+        _ => None,
+    };
+    match results {
+        Ok((log, file)) => println!("{}", summary(&plan, &outcome, &log, &file, started)),
+        Err(e) if failure.is_some() => eprintln!("eddy up: no results: {e:#}"),
+        Err(e) => return Err(e.context(format!("run {run}: reading the results in {}", plan.out.display())).into()),
+    }
+    failure.map_or(Ok(()), |e| Err(e.into()))
+}
+
+/// The launch file with the flags applied.
+fn plan(args: &UpArgs) -> Result<Plan, Failure> {
+    let launch = read_launch(args.launch.as_deref())?;
+    let scenario_arg = args.scenario.clone().unwrap_or_else(|| launch.run.scenario.clone());
+    let duration = args.duration.or(launch.run.duration_s);
+    let scenario = load_scenario(&scenario_arg, duration)?;
+    let controller = args.controller.unwrap_or(launch.run.controller);
+    let mode = args.mode.unwrap_or(launch.run.mode);
+    let run = args.run.clone().unwrap_or_else(generated_name);
+    let out = args.out.clone().unwrap_or_else(|| default_out(&run));
+    let exe = std::env::current_exe().context("locating the eddy binary")?;
+    Ok(Plan { run, exe, launch, scenario_arg, mission: MissionConfig::new(scenario, controller), mode, duration, out })
+}
+
+fn read_launch(path: Option<&Path>) -> Result<Launch, Failure> {
+    let Some(path) = path else {
+        return Launch::parse(launch::DEFAULT).map_err(|e| Failure::usage(anyhow!("the built-in launch file: {e}")));
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))?;
+    Launch::parse(&text).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))
+}
+
+/// `out/up-<run>`, or `out/<run>` for a name that starts with `up-` already (a generated one).
+fn default_out(run: &RunName) -> PathBuf {
+    let name = run.as_str();
+    Path::new("out").join(if name.starts_with("up-") { name.to_owned() } else { format!("up-{name}") })
+}
+
+/// `up-<hhmmss UTC>-<pid mod 1000>`.
+fn generated_name() -> RunName {
+    let day_s = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_secs() % 86_400);
+    let name = format!("up-{:02}{:02}{:02}-{}", day_s / 3600, day_s / 60 % 60, day_s % 60, std::process::id() % 1000);
+    RunName::new(&name).expect("generated run names are valid")
+}
+
+fn summary(plan: &Plan, outcome: &Outcome, log: &MissionLog, file: &RunFile, started: Instant) -> String {
+    let how = match outcome.ending {
+        Ending::Finished if file.completed => "completed the mission".to_owned(),
+        Ending::Finished => "reached the time limit".to_owned(),
+        Ending::Stopped(by) => format!("was stopped {by}"),
+        Ending::Failed(_) => "failed".to_owned(),
+    };
+    let m = log.metrics_file();
+    format!(
+        "run {} ({} / {}, {}) {how} after {} cycles (t = {:.1} s): cross-track RMSE {:.2} m, \
+         E_total {:.3e} J; {} missed deadlines, {} failsafe, {} fallback cycles, {} MPC failures; \
+         {} restarts; wall time {:.1} s; results in {}",
+        plan.run,
+        m.scenario,
+        m.controller,
+        file.mode,
+        file.steps,
+        m.mission_time_s,
+        m.metrics.rmse_m,
+        m.metrics.e_total_j,
+        file.missed_deadlines,
+        file.failsafe_cycles,
+        file.fallback_cycles,
+        m.mpc_failures,
+        outcome.restarts,
+        started.elapsed().as_secs_f64(),
+        plan.out.display()
+    )
+}

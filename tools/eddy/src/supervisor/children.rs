@@ -1,0 +1,290 @@
+//! The supervised processes: spawn, reap (waitpid without blocking, via `Child::try_wait`),
+//! restart by policy, and the ordered stop.
+//!
+//! Each child is `<this binary> node <role> ...` in a process group of its own, so a Ctrl-C in
+//! the terminal reaches only the supervisor, which stops the children in order. Each also
+//! gets SIGTERM from the kernel when the supervisor dies (`PR_SET_PDEATHSIG`), so no child
+//! outlives a killed supervisor.
+
+use std::collections::VecDeque;
+use std::io;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use eddy_ipc::Transport;
+use eddy_runtime::exit as node_exit;
+
+use super::control::ProcessStatus;
+use super::launch::{ProcessSpec, Restart, Role};
+use super::{Ending, Plan};
+
+/// How long the simulator gets to flush and write `run.json` after SIGTERM.
+const SIMULATOR_GRACE: Duration = Duration::from_millis(400);
+/// How long all children together get before the stragglers are SIGKILLed: every child is
+/// gone within 1 s of the stop.
+const STOP_GRACE: Duration = Duration::from_millis(900);
+/// Reaping interval while stopping.
+const POLL: Duration = Duration::from_millis(5);
+
+/// Where a process is.
+#[derive(Clone, Copy, Debug)]
+enum State {
+    Running,
+    /// Died as `after` says; it is started again at `at`.
+    Restarting { at: Instant, after: ExitStatus },
+    /// Gone and staying down.
+    Down(ExitStatus),
+}
+
+/// One supervised process.
+struct Process {
+    role: Role,
+    spec: ProcessSpec,
+    child: Option<Child>,
+    state: State,
+    restarts: u32,
+    /// When the restarts within the policy's window happened.
+    recent: VecDeque<Instant>,
+    /// The observer's generation: a restarted observer publishes under the next one.
+    generation: u32,
+}
+
+/// The stack's processes, in start order.
+#[derive(Default)]
+pub struct Children {
+    processes: Vec<Process>,
+}
+
+impl Children {
+    /// Starts every process of `plan`, the simulator last. On an error the ones already
+    /// started are left for [`Children::stop`].
+    pub fn start(&mut self, plan: &Plan) -> anyhow::Result<()> {
+        for role in Role::ALL.into_iter().filter(|r| plan.launch.spec(*r).enabled) {
+            let spec = plan.launch.spec(role).clone();
+            let mut process = Process { role, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation: 1 };
+            let spawned = process.spawn(plan);
+            self.processes.push(process);
+            spawned?;
+        }
+        Ok(())
+    }
+
+    /// Reaps what exited and restarts what is due; returns how the run ends if it does: the
+    /// simulator finished, or a process is gone for good.
+    pub fn poll(&mut self, plan: &Plan, transport: &Transport) -> Option<Ending> {
+        let now = Instant::now();
+        self.processes.iter_mut().find_map(|p| p.poll(plan, transport, now))
+    }
+
+    /// Stops everything, in order: SIGTERM to the simulator (it flushes and writes
+    /// `run.json`), then to the others; SIGKILL to whatever is left after [`STOP_GRACE`].
+    /// Pending restarts are cancelled. Returns once every child is reaped.
+    pub fn stop(&mut self) {
+        let start = Instant::now();
+        for p in &mut self.processes {
+            if let State::Restarting { after, .. } = p.state {
+                p.state = State::Down(after);
+            }
+        }
+        self.terminate(|r| r == Role::Simulator, start + SIMULATOR_GRACE);
+        self.terminate(|_| true, start + STOP_GRACE);
+        for p in &mut self.processes {
+            if let Some(child) = p.child.as_mut() {
+                let _ = child.kill();
+                p.state = State::Down(child.wait().unwrap_or(ExitStatus::from_raw(libc::SIGKILL)));
+                p.child = None;
+            }
+        }
+    }
+
+    /// SIGTERMs the running processes `which` selects and reaps them until `deadline`.
+    fn terminate(&mut self, which: impl Fn(Role) -> bool, deadline: Instant) {
+        for p in self.processes.iter_mut().filter(|p| which(p.role)) {
+            p.signal(libc::SIGTERM);
+        }
+        while Instant::now() < deadline {
+            let running = self.processes.iter_mut().filter(|p| which(p.role)).map(Process::running).filter(|r| *r).count();
+            if running == 0 {
+                break;
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    pub fn status(&self) -> Vec<ProcessStatus> {
+        self.processes.iter().map(Process::status).collect()
+    }
+
+    pub fn restarts(&self) -> u32 {
+        self.processes.iter().map(|p| p.restarts).sum()
+    }
+}
+
+impl Process {
+    fn spawn(&mut self, plan: &Plan) -> anyhow::Result<()> {
+        let child = command(plan, self.role, &self.spec, self.generation)
+            .spawn()
+            .map_err(|e| anyhow::anyhow!("cannot start the {}: {e}", self.role.name()))?;
+        self.child = Some(child);
+        self.state = State::Running;
+        Ok(())
+    }
+
+    /// The exit status if the process has exited (reaping it), None while it runs.
+    fn reap(&mut self) -> Option<ExitStatus> {
+        let status = self.child.as_mut()?.try_wait().ok().flatten()?;
+        self.child = None;
+        self.state = State::Down(status);
+        Some(status)
+    }
+
+    /// Whether the process still runs (reaping it if it has exited).
+    fn running(&mut self) -> bool {
+        self.child.is_some() && self.reap().is_none()
+    }
+
+    fn poll(&mut self, plan: &Plan, transport: &Transport, now: Instant) -> Option<Ending> {
+        match self.state {
+            State::Running => self.reap().and_then(|status| self.exited(status, now)),
+            State::Restarting { at, .. } if now >= at => {
+                // The dead predecessor's ports still take slots until its node is cleaned.
+                transport.cleanup_dead_nodes();
+                self.restarts += 1;
+                self.recent.push_back(now);
+                self.generation += u32::from(self.role == Role::Observer);
+                let spawned = self.spawn(plan);
+                spawned.err().map(|e| Ending::Failed(e.to_string()))
+            }
+            _ => None,
+        }
+    }
+
+    /// Decides what an exit means: the end of the run, or a restart.
+    fn exited(&mut self, status: ExitStatus, now: Instant) -> Option<Ending> {
+        let role = self.role.name();
+        if self.role == Role::Simulator {
+            return Some(if status.success() { Ending::Finished } else { Ending::Failed(format!("the simulator {}", describe(status))) });
+        }
+        eprintln!("eddy up: the {role} {}", describe(status));
+        if self.role.optional() {
+            return None; // a listener: the run goes on without it
+        }
+        let window = Duration::from_secs_f64(self.spec.window_s);
+        while self.recent.front().is_some_and(|t| now.duration_since(*t) > window) {
+            self.recent.pop_front();
+        }
+        let refusal = if status.success() {
+            Some("it is not restarted after a clean exit".to_owned())
+        } else if status.code() == Some(node_exit::CONFIG.into()) {
+            Some("a configuration error is not restarted".to_owned())
+        } else if self.spec.restart != Some(Restart::OnFailure) {
+            Some("its restart policy is \"never\"".to_owned())
+        } else if self.recent.len() >= self.spec.max_restarts as usize {
+            Some(format!("{} restarts within {} s were allowed", self.spec.max_restarts, self.spec.window_s))
+        } else {
+            None
+        };
+        match refusal {
+            Some(why) => Some(Ending::Failed(format!("the {role} {}; {why}", describe(status)))),
+            None => {
+                self.state = State::Restarting { at: now + Duration::from_millis(self.spec.backoff_ms), after: status };
+                eprintln!("eddy up: restarting the {role} in {} ms", self.spec.backoff_ms);
+                None
+            }
+        }
+    }
+
+    fn signal(&self, signal: libc::c_int) {
+        if let Some(child) = &self.child {
+            // The child is not reaped yet, so its pid cannot have been reused.
+            unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        }
+    }
+
+    fn status(&self) -> ProcessStatus {
+        let state = match self.state {
+            State::Running => "running".to_owned(),
+            State::Restarting { .. } => "restarting".to_owned(),
+            State::Down(status) => describe(status),
+        };
+        ProcessStatus {
+            role: self.role.name().to_owned(),
+            pid: self.child.as_ref().map(Child::id),
+            restarts: self.restarts,
+            state,
+            generation: (self.role == Role::Observer).then_some(self.generation),
+        }
+    }
+}
+
+/// `<exe> node <role> --run R --scenario S --controller C --mode M [--duration D] [--cpu N]`,
+/// the role's own flags, then the launch file's extra `args`; for the latency tool
+/// `<exe> latency --run R --out DIR [--cpu N]`.
+fn command(plan: &Plan, role: Role, spec: &ProcessSpec, generation: u32) -> Command {
+    // The supervisor's own binary, even if the file has been replaced (rebuilt) since it
+    // started; `ps` shows its path.
+    let mut cmd = Command::new("/proc/self/exe");
+    cmd.arg0(&plan.exe);
+    if role == Role::Latency {
+        cmd.args(["latency", "--run", plan.run.as_str()]).arg("--out").arg(&plan.out);
+        if let Some(cpu) = spec.cpu {
+            cmd.args(["--cpu", &cpu.to_string()]);
+        }
+        cmd.args(&spec.args);
+        return detach(cmd);
+    }
+    cmd.args(["node", role.name(), "--run", plan.run.as_str(), "--scenario", &plan.scenario_arg]);
+    cmd.args(["--controller", plan.mission.controller.name(), "--mode", plan.mode.name()]);
+    if let Some(d) = plan.duration {
+        cmd.args(["--duration", &d.to_string()]);
+    }
+    if let Some(cpu) = spec.cpu {
+        cmd.args(["--cpu", &cpu.to_string()]);
+    }
+    match role {
+        Role::Simulator => cmd.arg("--out").arg(&plan.out).args(["--subscribers", &plan.measurement_subscribers().to_string()]),
+        Role::Observer => cmd.args(["--generation", &generation.to_string()]),
+        Role::Mpc | Role::Latency => &mut cmd,
+    };
+    cmd.args(&spec.args);
+    detach(cmd)
+}
+
+/// Its own process group (a terminal's Ctrl-C reaches only the supervisor, which stops the
+/// children in order), no stdin, and SIGTERM when the supervisor dies.
+fn detach(mut cmd: Command) -> Command {
+    cmd.stdin(Stdio::null()).process_group(0);
+    let supervisor = std::process::id() as libc::pid_t;
+    // SAFETY: runs in the forked child before exec and only makes async-signal-safe calls.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(io::Error::last_os_error());
+            }
+            if libc::getppid() != supervisor {
+                libc::raise(libc::SIGTERM); // the supervisor died before the line above
+            }
+            Ok(())
+        });
+    }
+    cmd
+}
+
+/// "exited with code 5 (peer lost)", "was killed by signal 9".
+fn describe(status: ExitStatus) -> String {
+    let class = |code: i32| match u8::try_from(code) {
+        Ok(node_exit::OK) => " (ok)",
+        Ok(node_exit::RUNTIME) => " (runtime failure)",
+        Ok(node_exit::CONFIG) => " (configuration error)",
+        Ok(node_exit::TRANSPORT) => " (transport failure)",
+        Ok(node_exit::PEER_LOST) => " (peer lost)",
+        Ok(node_exit::OUTPUT) => " (output failure)",
+        _ => "",
+    };
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with code {code}{}", class(code)),
+        (_, Some(signal)) => format!("was killed by signal {signal}"),
+        _ => format!("ended ({status})"),
+    }
+}

@@ -1,0 +1,243 @@
+//! The launch file: what `eddy up` flies and how it runs each process. TOML, every key
+//! optional; `launch/default.toml` (built in) documents the schema and is the default.
+//! Unknown keys and wrong types are refused by serde (the message shows the line), values out
+//! of range by [`Launch::validate`] (the message names the key).
+
+use std::fmt::Display;
+
+use eddy_mission::{ControllerKind, Scenario};
+use eddy_runtime::ClockMode;
+use serde::{Deserialize, Deserializer};
+
+/// The built-in launch file.
+pub const DEFAULT: &str = include_str!("../../launch/default.toml");
+
+/// A whole launch file.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Launch {
+    pub run: RunTable,
+    pub processes: Processes,
+}
+
+/// `[run]`: the mission.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunTable {
+    pub scenario: String,
+    #[serde(deserialize_with = "controller")]
+    pub controller: ControllerKind,
+    #[serde(deserialize_with = "mode")]
+    pub mode: ClockMode,
+    pub duration_s: Option<f64>,
+}
+
+impl Default for RunTable {
+    fn default() -> Self {
+        Self { scenario: "vortex".into(), controller: ControllerKind::FtesoMpc, mode: ClockMode::Lockstep, duration_s: None }
+    }
+}
+
+/// `[processes.*]`.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Processes {
+    pub simulator: ProcessSpec,
+    pub observer: ProcessSpec,
+    pub mpc: ProcessSpec,
+    /// The latency tool (`eddy latency`); `enabled = false` runs the stack without it.
+    pub latency: ProcessSpec,
+}
+
+/// How one process is run.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProcessSpec {
+    pub enabled: bool,
+    pub cpu: Option<usize>,
+    /// Unset: the role's default, filled in by [`Launch::validate`].
+    pub restart: Option<Restart>,
+    pub max_restarts: u32,
+    pub window_s: f64,
+    pub backoff_ms: u64,
+    pub args: Vec<String>,
+}
+
+impl Default for ProcessSpec {
+    fn default() -> Self {
+        Self { enabled: true, cpu: None, restart: None, max_restarts: 3, window_s: 60.0, backoff_ms: 200, args: Vec::new() }
+    }
+}
+
+/// What happens when a process dies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Restart {
+    /// Restart it after a non-zero exit or a signal, within the limits.
+    OnFailure,
+    Never,
+}
+
+/// The processes of a stack.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    Simulator,
+    Observer,
+    Mpc,
+    Latency,
+}
+
+impl Role {
+    /// In start order: the simulator last, since it waits for the others.
+    pub const ALL: [Role; 4] = [Role::Observer, Role::Mpc, Role::Latency, Role::Simulator];
+
+    /// The `eddy node` subcommand and the launch table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Simulator => "simulator",
+            Self::Observer => "observer",
+            Self::Mpc => "mpc",
+            Self::Latency => "latency",
+        }
+    }
+
+    fn default_restart(self) -> Restart {
+        match self {
+            Self::Simulator | Self::Latency => Restart::Never,
+            Self::Observer | Self::Mpc => Restart::OnFailure,
+        }
+    }
+
+    /// Whether the run can go on without this process: only the latency tool, a listener.
+    pub fn optional(self) -> bool {
+        self == Self::Latency
+    }
+}
+
+impl Launch {
+    /// Parses and validates a launch file.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut launch: Self = toml::from_str(text).map_err(|e| syntax_error(text, &e))?;
+        launch.validate()?;
+        Ok(launch)
+    }
+
+    pub fn spec(&self, role: Role) -> &ProcessSpec {
+        match role {
+            Role::Simulator => &self.processes.simulator,
+            Role::Observer => &self.processes.observer,
+            Role::Mpc => &self.processes.mpc,
+            Role::Latency => &self.processes.latency,
+        }
+    }
+
+    /// Checks every value and fills in the roles' default restart policies.
+    fn validate(&mut self) -> Result<(), String> {
+        let run = &self.run;
+        Scenario::load(&run.scenario).map_err(|e| format!("run.scenario = {:?}: {e}", run.scenario))?;
+        if let Some(d) = run.duration_s.filter(|d| !(*d > 0.0 && *d <= 1e6)) {
+            return Err(format!("run.duration_s = {d}: must be greater than 0 and at most 1e6 s"));
+        }
+        let p = &mut self.processes;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let roles = [(Role::Simulator, &mut p.simulator), (Role::Observer, &mut p.observer), (Role::Mpc, &mut p.mpc), (Role::Latency, &mut p.latency)];
+        for (role, spec) in roles {
+            spec.validate(role, cores).map_err(|e| format!("processes.{}.{e}", role.name()))?;
+        }
+        Ok(())
+    }
+}
+
+impl ProcessSpec {
+    /// Checks the spec of `role`; the error starts with the key.
+    fn validate(&mut self, role: Role, cores: usize) -> Result<(), String> {
+        if !self.enabled && !role.optional() {
+            return Err(format!("enabled = false: the stack cannot run without the {}", role.name()));
+        }
+        if let Some(cpu) = self.cpu.filter(|c| *c >= cores) {
+            return Err(format!("cpu = {cpu}: this machine has cores 0 … {}", cores - 1));
+        }
+        if self.max_restarts > 100 {
+            return Err(format!("max_restarts = {}: must be 0 … 100", self.max_restarts));
+        }
+        if !(self.window_s > 0.0 && self.window_s <= 86_400.0) {
+            return Err(format!("window_s = {}: must be greater than 0 and at most 86400 s", self.window_s));
+        }
+        if self.backoff_ms > 60_000 {
+            return Err(format!("backoff_ms = {}: must be 0 … 60000 ms", self.backoff_ms));
+        }
+        if matches!(role, Role::Simulator | Role::Latency) && self.restart == Some(Restart::OnFailure) {
+            return Err(format!("restart = \"on-failure\": the {} is never restarted (it records the whole run)", role.name()));
+        }
+        self.restart.get_or_insert(role.default_restart());
+        Ok(())
+    }
+}
+
+/// toml's message (line, column, the line itself, what is wrong), after the table the error
+/// is in, so that a key known in several tables is named in full.
+fn syntax_error(text: &str, e: &toml::de::Error) -> String {
+    let message = e.to_string().trim_end().to_owned();
+    let before = e.span().map_or("", |span| &text[..span.start]);
+    match before.lines().rev().find_map(|l| l.trim().strip_prefix('[')?.strip_suffix(']')) {
+        Some(table) => format!("in [{table}]: {message}"),
+        None => message,
+    }
+}
+
+fn controller<'de, D: Deserializer<'de>>(d: D) -> Result<ControllerKind, D::Error> {
+    parse_with(d, str::parse)
+}
+
+fn mode<'de, D: Deserializer<'de>>(d: D) -> Result<ClockMode, D::Error> {
+    parse_with(d, |s| clap::ValueEnum::from_str(s, false).map_err(|_| format!("unknown mode `{s}`: use lockstep or realtime")))
+}
+
+/// Deserializes a string and parses it with `parse`; its error becomes serde's, so toml shows
+/// it at the value.
+fn parse_with<'de, D: Deserializer<'de>, T, E: Display>(d: D, parse: impl Fn(&str) -> Result<T, E>) -> Result<T, D::Error> {
+    let s = String::deserialize(d)?;
+    parse(&s).map_err(serde::de::Error::custom)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_file_spells_out_the_defaults() {
+        let default = Launch::parse(DEFAULT).unwrap();
+        assert!(default.processes.latency.enabled);
+        assert_eq!(default, Launch::parse("").unwrap());
+        assert_eq!(default.run.mode, ClockMode::Lockstep);
+        assert_eq!(default.spec(Role::Simulator).restart, Some(Restart::Never));
+        assert_eq!(default.spec(Role::Mpc).restart, Some(Restart::OnFailure));
+        assert_eq!(default.spec(Role::Latency).restart, Some(Restart::Never));
+        assert!(Launch::parse("[processes.latency]\nenabled = false\n").is_ok());
+    }
+
+    #[test]
+    fn the_readme_shows_the_built_in_file() {
+        assert!(include_str!("../../../../README.md").contains(DEFAULT), "update the README's launch file section");
+    }
+
+    #[test]
+    fn wrong_keys_and_values_are_named() {
+        for (text, named) in [
+            ("[run]\nscenary = \"vortex\"\n", "scenary"),
+            ("[processes.mpc]\nrestart = \"sometimes\"\n", "in [processes.mpc]"),
+            ("[processes.mpc]\nrestart = \"sometimes\"\n", "restart = \"sometimes\""),
+            ("[run]\ncontroller = \"pid\"\n", "controller = \"pid\""),
+            ("[run]\nmode = \"fast\"\n", "mode = \"fast\""),
+            ("[processes.observer]\nwindow_s = 0\n", "processes.observer.window_s"),
+            ("[processes.mpc]\nmax_restarts = -1\n", "max_restarts = -1"),
+            ("[processes.simulator]\nrestart = \"on-failure\"\n", "processes.simulator.restart"),
+            ("[processes.latency]\nrestart = \"on-failure\"\n", "processes.latency.restart"),
+            ("[processes.mpc]\nenabled = false\n", "processes.mpc.enabled"),
+            ("[run]\nscenario = \"gulf\"\n", "run.scenario"),
+        ] {
+            let error = Launch::parse(text).unwrap_err();
+            assert!(error.contains(named), "{text:?}: {error}");
+        }
+    }
+}

@@ -1,0 +1,172 @@
+//! The supervisor of `eddy up`: it owns a run from the first file to the last. It removes
+//! what an earlier run of the same name left behind, creates the run's services (and keeps
+//! them until the end), starts the processes, restarts them by policy, answers the control
+//! socket, stops everything in order and removes the run's iceoryx2 files.
+
+pub mod children;
+pub mod control;
+pub mod launch;
+pub mod registry;
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use eddy_ipc::{remove_run_files, Inbox, RunName, StackServices, StackSettings, Transport};
+use eddy_mission::MissionConfig;
+use eddy_runtime::ClockMode;
+use eddy_shared_types::Measurement;
+use serde_json::{json, Value};
+
+use children::Children;
+use control::{Call, Request, Status};
+use launch::{Launch, Role};
+
+/// How often the supervisor reaps, counts cycles and answers requests.
+const POLL: Duration = Duration::from_millis(5);
+
+/// Everything a run is started with.
+pub struct Plan {
+    pub run: RunName,
+    /// The path of the `eddy` binary, which the children run (as `/proc/self/exe`).
+    pub exe: PathBuf,
+    pub launch: Launch,
+    /// `--scenario` as the children get it: a built-in name or a file path.
+    pub scenario_arg: String,
+    /// The mission the children fly (the scenario with the duration applied).
+    pub mission: MissionConfig,
+    pub mode: ClockMode,
+    pub duration: Option<f64>,
+    pub out: PathBuf,
+}
+
+impl Plan {
+    /// The measurement subscribers the simulator waits for before its first cycle: the
+    /// observer, the MPC, this supervisor (it counts the cycles) and the latency tool.
+    pub fn measurement_subscribers(&self) -> usize {
+        3 + usize::from(self.launch.spec(Role::Latency).enabled)
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug)]
+pub enum Ending {
+    Finished,
+    /// Stopped early; says by what.
+    Stopped(&'static str),
+    Failed(String),
+}
+
+/// What `run` reports.
+pub struct Outcome {
+    pub ending: Ending,
+    pub restarts: u32,
+}
+
+/// Runs `plan` to its end under the registry entry `entry`. SIGINT or SIGTERM stops it in
+/// order; a second one exits at once (the children then get SIGTERM from the kernel, and the
+/// next run of the name removes the files).
+pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
+    let shutdown = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&shutdown)).context("installing a signal handler")?;
+        signal_hook::flag::register(signal, Arc::clone(&shutdown)).context("installing a signal handler")?;
+    }
+    remove_run_files(&plan.run)?; // what an earlier run of this name left behind
+    let transport = Transport::new(&plan.run)?;
+    // Every process opens the services with these settings too: 3 publishers (two observers
+    // in a hand-over and a dead one not yet cleaned), 5 subscribers (observer, MPC, this
+    // supervisor, the latency tool and a restarted process's spare).
+    let settings = StackSettings::default();
+    let mut supervisor = Supervisor {
+        plan,
+        services: transport.create_services(&settings)?,
+        measurements: transport.inbox(&settings)?,
+        transport,
+        calls: control::serve(entry.listener.try_clone()?),
+        children: Children::default(),
+        started: Instant::now(),
+        cycle: None,
+    };
+    let ending = match supervisor.children.start(plan) {
+        Ok(()) => supervisor.supervise(&shutdown),
+        Err(e) => Ending::Failed(format!("{e:#}")),
+    };
+    let outcome = supervisor.stop(ending);
+    remove_run_files(&plan.run)?;
+    Ok(outcome)
+}
+
+struct Supervisor<'a> {
+    plan: &'a Plan,
+    transport: Transport,
+    /// Kept for the whole run: a service vanishes with its last handle.
+    services: StackServices,
+    measurements: Inbox<Measurement>,
+    calls: Receiver<Call>,
+    children: Children,
+    started: Instant,
+    /// The newest measurement's cycle index.
+    cycle: Option<u64>,
+}
+
+impl Supervisor<'_> {
+    fn supervise(&mut self, shutdown: &AtomicBool) -> Ending {
+        loop {
+            if shutdown.load(Ordering::Relaxed) {
+                return Ending::Stopped("by a signal");
+            }
+            if let Some(ending) = self.children.poll(self.plan, &self.transport) {
+                return ending;
+            }
+            let cycle = &mut self.cycle;
+            if let Err(e) = self.measurements.drain(|m| *cycle = (*cycle).max(Some(m.header.seq))) {
+                return Ending::Failed(format!("counting cycles: {e}"));
+            }
+            let calls: Vec<Call> = self.calls.try_iter().collect();
+            for (request, reply) in calls {
+                // A client that gave up waiting is no concern of the run.
+                match request {
+                    Request::Status => {
+                        let _ = reply.send(self.status());
+                    }
+                    Request::Down => {
+                        let _ = reply.send(json!({ "ok": true }));
+                        return Ending::Stopped("by eddy down");
+                    }
+                }
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    fn status(&self) -> Value {
+        let plan = self.plan;
+        let status = Status {
+            run: plan.run.to_string(),
+            supervisor_pid: std::process::id(),
+            scenario: plan.mission.scenario.name.clone(),
+            controller: plan.mission.controller.to_string(),
+            mode: plan.mode.name().to_owned(),
+            elapsed_s: self.started.elapsed().as_secs_f64(),
+            cycle: self.cycle,
+            cycles_max: plan.mission.max_steps(),
+            out: plan.out.display().to_string(),
+            processes: self.children.status(),
+        };
+        serde_json::to_value(status).unwrap_or_else(|e| json!({ "error": e.to_string() }))
+    }
+
+    /// Stops the children, then releases the run's ports and services; from now on the
+    /// control socket answers that the run is shutting down.
+    fn stop(self, ending: Ending) -> Outcome {
+        let Self { mut children, calls, measurements, services, transport, .. } = self;
+        drop(calls);
+        children.stop();
+        drop((measurements, services, transport));
+        Outcome { ending, restarts: children.restarts() }
+    }
+}

@@ -1,0 +1,108 @@
+//! The run registry: `/tmp/eddy/runs/<run>/` holds a live supervisor's `supervisor.pid` and
+//! its control socket `control.sock`. A run is live while its socket accepts connections, so
+//! an entry whose supervisor died, even by SIGKILL, is stale; whoever finds it removes it.
+
+use std::fs;
+use std::io::ErrorKind;
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+
+use anyhow::{anyhow, Context};
+use eddy_ipc::RunName;
+
+use crate::exit::Failure;
+
+/// Where the entries live.
+pub const ROOT: &str = "/tmp/eddy/runs";
+const SOCKET: &str = "control.sock";
+const PID: &str = "supervisor.pid";
+
+/// A run name claimed by this process, with its bound control socket; the entry is removed
+/// on drop.
+pub struct Entry {
+    dir: PathBuf,
+    pub listener: UnixListener,
+}
+
+/// Claims `run` for this process. Refuses a name whose supervisor is alive; a stale entry is
+/// replaced. Binding the socket is the atomic step: two supervisors never both own a name.
+pub fn claim(run: &RunName) -> Result<Entry, Failure> {
+    let dir = Path::new(ROOT).join(run.as_str());
+    let socket = dir.join(SOCKET);
+    let bind = || UnixListener::bind(&socket).with_context(|| format!("cannot bind {}", socket.display()));
+    fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let listener = match UnixListener::bind(&socket) {
+        Err(e) if e.kind() == ErrorKind::AddrInUse => {
+            if answers(&socket) {
+                let pid = fs::read_to_string(dir.join(PID)).unwrap_or_default();
+                return Err(Failure::run_name(anyhow!("run {run} is in use by a live supervisor (pid {}); pick another --run or `eddy down --run {run}`", pid.trim())));
+            }
+            fs::remove_file(&socket).with_context(|| format!("cannot remove the stale {}", socket.display()))?;
+            bind()?
+        }
+        other => other.with_context(|| format!("cannot bind {}", socket.display()))?,
+    };
+    fs::write(dir.join(PID), format!("{}\n", std::process::id())).with_context(|| format!("cannot write {}", dir.display()))?;
+    Ok(Entry { dir, listener })
+}
+
+impl Drop for Entry {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// The control socket of `run`.
+pub fn socket(run: &RunName) -> PathBuf {
+    Path::new(ROOT).join(run.as_str()).join(SOCKET)
+}
+
+/// Whether the supervisor of `run` is alive.
+pub fn is_live(run: &RunName) -> bool {
+    answers(&socket(run))
+}
+
+/// Whether a supervisor accepts connections on `socket`. Only a refused connection or a
+/// missing socket means no; anything else (e.g. another user's entry) counts as live.
+fn answers(socket: &Path) -> bool {
+    match UnixStream::connect(socket) {
+        Ok(_) => true,
+        Err(e) => !matches!(e.kind(), ErrorKind::ConnectionRefused | ErrorKind::NotFound),
+    }
+}
+
+/// The live runs by name, sorted; stale entries are removed on the way.
+pub fn live_runs() -> Vec<String> {
+    let Ok(entries) = fs::read_dir(ROOT) else { return Vec::new() };
+    let mut live = Vec::new();
+    for dir in entries.flatten().map(|e| e.path()) {
+        if answers(&dir.join(SOCKET)) {
+            live.extend(dir.file_name().map(|n| n.to_string_lossy().into_owned()));
+        } else {
+            let _ = fs::remove_dir_all(&dir);
+        }
+    }
+    live.sort();
+    live
+}
+
+/// The live run `name` names, or without a name the only live run.
+pub fn pick(name: Option<&str>) -> Result<RunName, Failure> {
+    let live = live_runs();
+    let name = match (name, live.as_slice()) {
+        (Some(name), _) if live.iter().any(|r| r == name) => name,
+        (Some(name), _) => return Err(Failure::run_name(anyhow!("run {name} is not live (live: {})", list(&live)))),
+        (None, [only]) => only,
+        (None, []) => return Err(Failure::run_name(anyhow!("no eddy run is live"))),
+        (None, _) => return Err(Failure::run_name(anyhow!("{} runs are live, pick one with --run: {}", live.len(), list(&live)))),
+    };
+    RunName::new(name).map_err(|e| Failure::usage(e.into()))
+}
+
+fn list(runs: &[String]) -> String {
+    if runs.is_empty() {
+        "none".into()
+    } else {
+        runs.join(", ")
+    }
+}

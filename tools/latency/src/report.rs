@@ -1,0 +1,151 @@
+//! `latency.json`: the summary of a recording, and its terminal table.
+
+use std::collections::BTreeMap;
+
+use hdrhistogram::Histogram;
+use serde::{Deserialize, Serialize};
+
+use crate::recorder::Recording;
+use crate::stage::Stage;
+
+/// Version of the `latency.json` layout.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Where a recording came from, supplied by the caller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// Commit the tool was built from.
+    pub git_commit: String,
+    /// Hash of the run's configuration, as the supervisor computed it; `None` if not given.
+    pub config_hash: Option<String>,
+    /// The run's name.
+    pub run: String,
+}
+
+/// The longest cycle of the run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Worst {
+    pub seq: u64,
+    pub sim_time_s: f64,
+    /// The stage that took longest in it.
+    pub stage: Stage,
+    /// Measurement published → the latest stamp the cycle reached (command received by the
+    /// simulator, if it was), µs.
+    pub us: f64,
+}
+
+/// Statistics of one stage's histogram, µs.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StageStats {
+    pub count: u64,
+    pub mean_us: f64,
+    pub p50_us: f64,
+    pub p90_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub p9999_us: f64,
+    pub max_us: f64,
+}
+
+/// The `latency.json` object.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    pub schema_version: u32,
+    #[serde(flatten)]
+    pub provenance: Provenance,
+    /// `realtime` or `lockstep`, as the simulator's records said.
+    pub mode: String,
+    /// Cycles recorded (distinct cycle records received).
+    pub cycles: u64,
+    pub budget_ms: f64,
+    /// Cycles over the budget or flagged missed by the simulator.
+    pub misses: u64,
+    /// Cycles flown without a command in time.
+    pub failsafe_cycles: u64,
+    /// Of those, the cycles whose command never came at all (the MPC skipped or lost them).
+    pub unanswered_cycles: u64,
+    /// The longest cycle measured; a cycle without its command has no measured length and only
+    /// counts as a miss.
+    pub worst: Option<Worst>,
+    /// Cycle records never received.
+    pub lost_samples: u64,
+    pub duplicate_samples: u64,
+    pub out_of_order_samples: u64,
+    /// Samples that failed validation.
+    pub rejected_samples: u64,
+    /// Every stage, in pipeline order.
+    pub stages: BTreeMap<Stage, StageStats>,
+}
+
+/// ns → µs.
+fn us(ns: f64) -> f64 {
+    ns / 1e3
+}
+
+impl StageStats {
+    pub fn of(h: &Histogram<u64>) -> Self {
+        if h.is_empty() {
+            return Self::default();
+        }
+        let at = |q: f64| us(h.value_at_quantile(q) as f64);
+        Self {
+            count: h.len(),
+            mean_us: us(h.mean()),
+            p50_us: at(0.5),
+            p90_us: at(0.9),
+            p99_us: at(0.99),
+            p999_us: at(0.999),
+            p9999_us: at(0.9999),
+            max_us: us(h.max() as f64),
+        }
+    }
+}
+
+impl Report {
+    pub fn new(recording: &Recording, budget_ms: f64, provenance: Provenance) -> Self {
+        let stages = Stage::ALL.iter().zip(&recording.histograms);
+        Self {
+            schema_version: SCHEMA_VERSION,
+            provenance,
+            mode: if recording.realtime { "realtime" } else { "lockstep" }.to_owned(),
+            cycles: recording.cycles,
+            budget_ms,
+            misses: recording.misses,
+            failsafe_cycles: recording.failsafe,
+            unanswered_cycles: recording.unanswered,
+            worst: recording.worst.map(|w| Worst { seq: w.seq, sim_time_s: w.sim_time_s, stage: w.stage, us: us(w.ns as f64) }),
+            lost_samples: recording.samples.lost,
+            duplicate_samples: recording.samples.duplicated,
+            out_of_order_samples: recording.samples.out_of_order,
+            rejected_samples: recording.samples.rejected,
+            stages: stages.map(|(&stage, h)| (stage, StageStats::of(h))).collect(),
+        }
+    }
+
+    /// Whether the run broke its budget: a missed deadline, or a worst cycle longer than it.
+    pub fn over_budget(&self) -> bool {
+        self.misses > 0 || self.worst.as_ref().is_some_and(|w| w.us > self.budget_ms * 1e3)
+    }
+
+    /// The terminal summary: one row per stage, then the counts and the worst cycle.
+    pub fn table(&self) -> String {
+        let mut lines = vec![
+            format!("latency of run {} ({}, {} cycles, budget {} ms)", self.provenance.run, self.mode, self.cycles, self.budget_ms),
+            format!("{:<17}{:>8}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}  (µs)", "stage", "count", "mean", "p50", "p90", "p99", "p99.9", "p99.99", "max"),
+        ];
+        for (stage, s) in &self.stages {
+            let values = [s.mean_us, s.p50_us, s.p90_us, s.p99_us, s.p999_us, s.p9999_us, s.max_us];
+            let cells: String = values.iter().map(|v| format!("{v:>10.1}")).collect();
+            lines.push(format!("{:<17}{:>8}{cells}", stage.name(), s.count));
+        }
+        lines.push(format!(
+            "misses {}, failsafe cycles {} ({} never answered), lost {}, duplicated {}, out of order {}, rejected {}",
+            self.misses, self.failsafe_cycles, self.unanswered_cycles, self.lost_samples, self.duplicate_samples, self.out_of_order_samples, self.rejected_samples
+        ));
+        lines.push(match &self.worst {
+            Some(w) => format!("worst cycle: seq {} at t = {:.2} s, {:.1} µs, longest stage {}", w.seq, w.sim_time_s, w.us, w.stage.name()),
+            None => "worst cycle: none measured".to_owned(),
+        });
+        lines.join("\n") + "\n"
+    }
+}
