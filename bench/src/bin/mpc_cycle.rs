@@ -1,0 +1,116 @@
+//! The MPC's wall-clock time per control cycle over a whole mission, in real-time-iteration
+//! mode and in full SQP (the paper's 50 iterations, tolerance 1e-4), measured in one run on the
+//! same mission, with the time split by phase (simulate, linearise, condense, QP):
+//!
+//! ```sh
+//! cargo run --release -p eddy-bench --bin mpc_cycle [-- --scenario vortex --duration 2500]
+//! ```
+//!
+//! The missions run in lockstep in this process (no other work on the cycle), so the figures
+//! are the controller's own cost. Prints a table and writes out/bench/mpc_cycle.json.
+
+use std::fs;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::Parser;
+use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
+use eddy_mpc::{PhaseTimes, SqpMode};
+use serde::Serialize;
+
+/// Time the MPC per cycle over a whole mission, RTI against full SQP.
+#[derive(Parser)]
+struct Args {
+    /// current30, current120, vortex or a scenario .toml file
+    #[arg(long, default_value = "vortex")]
+    scenario: String,
+    /// mpc, leso-mpc or fteso-mpc
+    #[arg(long, default_value = "fteso-mpc")]
+    controller: ControllerKind,
+    /// Mission time limit (s)
+    #[arg(long, default_value_t = 2500.0)]
+    duration: f64,
+    /// Where to write the results as JSON
+    #[arg(long, default_value = "out/bench/mpc_cycle.json")]
+    out: PathBuf,
+}
+
+/// Per-cycle statistics of one mode (ms).
+#[derive(Serialize)]
+struct ModeStats {
+    mode: &'static str,
+    cycles: usize,
+    mean_ms: f64,
+    p50_ms: f64,
+    p99_ms: f64,
+    max_ms: f64,
+    /// Mean time per phase (ms).
+    simulate_ms: f64,
+    linearise_ms: f64,
+    condense_ms: f64,
+    qp_ms: f64,
+    mpc_failures: u64,
+    completed: bool,
+    rmse_m: f64,
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+fn total(t: &PhaseTimes) -> Duration {
+    t.simulate + t.linearise + t.condense + t.qp
+}
+
+fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeStats> {
+    let mut scenario = Scenario::load(&args.scenario)?;
+    scenario.duration_s = args.duration;
+    let mut config = MissionConfig::new(scenario, args.controller);
+    config.mpc.mode = mode;
+    let mut mission = Mission::new(config)?;
+    let mut times = Vec::with_capacity(mission.max_steps() as usize);
+    while let Some(record) = mission.step() {
+        times.push(record.times);
+    }
+    let mut totals: Vec<f64> = times.iter().map(|t| ms(total(t))).collect();
+    totals.sort_by(f64::total_cmp);
+    let n = totals.len().max(1) as f64;
+    let at = |q: f64| totals.get(((totals.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0.0);
+    let mean_of = |f: fn(&PhaseTimes) -> Duration| times.iter().map(|t| ms(f(t))).sum::<f64>() / n;
+    Ok(ModeStats {
+        mode: name,
+        cycles: totals.len(),
+        mean_ms: totals.iter().sum::<f64>() / n,
+        p50_ms: at(0.5),
+        p99_ms: at(0.99),
+        max_ms: totals.last().copied().unwrap_or(0.0),
+        simulate_ms: mean_of(|t| t.simulate),
+        linearise_ms: mean_of(|t| t.linearise),
+        condense_ms: mean_of(|t| t.condense),
+        qp_ms: mean_of(|t| t.qp),
+        mpc_failures: mission.mpc_failures(),
+        completed: mission.completed(),
+        rmse_m: mission.metrics().rmse_m,
+    })
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let runs = [fly(&args, SqpMode::RealTimeIteration, "real-time iteration")?, fly(&args, SqpMode::PAPER, "full SQP (50 it, 1e-4)")?];
+    println!("MPC time per cycle, {} / {}, {} s mission (paper: 12.4 ms mean, 28.7 ms worst)", args.scenario, args.controller, args.duration);
+    println!("{:<24} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
+    for r in &runs {
+        println!(
+            "{:<24} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
+            r.mode, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
+        );
+    }
+    println!("full / RTI: median {:.2}x, max {:.2}x (ms; same mission, same run)", runs[1].p50_ms / runs[0].p50_ms, runs[1].max_ms / runs[0].max_ms);
+    if let Some(dir) = args.out.parent() {
+        fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    fs::write(&args.out, serde_json::to_string_pretty(&runs)? + "\n").with_context(|| format!("writing {}", args.out.display()))?;
+    println!("wrote {}", args.out.display());
+    Ok(())
+}
