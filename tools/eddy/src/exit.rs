@@ -14,6 +14,10 @@ pub const OUTPUT_DIR: u8 = 3;
 /// `eddy up` was given a run name a live supervisor owns, or `eddy status` / `eddy down`
 /// found no live run by the name (or several and no name).
 pub const RUN_NAME: u8 = 4;
+/// `eddy up`: a process of the stack failed for good (the simulator died, a process ran out
+/// of restarts or exited with a configuration error); the others were stopped and what was
+/// recorded is kept.
+pub const PROCESS: u8 = 5;
 
 /// The exit-code table shown at the end of every `--help`.
 pub const HELP: &str = "\
@@ -22,7 +26,9 @@ Exit codes:
   1  runtime failure (the run diverged, or its results could not be written)
   2  usage or configuration error (unknown flag, value out of range); nothing was run
   3  output directory error (it holds results and --force was not given, or cannot be created)
-  4  run name error (up: the name is in use by a live run; status, down: no such live run)";
+  4  run name error (up: the name is in use by a live run; status, down: no such live run)
+  5  up: a process of the stack failed for good (the simulator died, a process ran out of
+     restarts or had a configuration error); the run was ended, what was recorded is kept";
 
 /// An error with the exit code of its fault class.
 #[derive(Debug)]
@@ -43,6 +49,13 @@ impl Failure {
     pub fn run_name(error: anyhow::Error) -> Self {
         Self {
             code: RUN_NAME,
+            error,
+        }
+    }
+
+    pub fn process(error: anyhow::Error) -> Self {
+        Self {
+            code: PROCESS,
             error,
         }
     }

@@ -30,7 +30,7 @@ enum Command {
     Status(command::status::StatusArgs),
     Down(command::down::DownArgs),
     Latency(command::latency::LatencyArgs),
-    #[command(subcommand, hide = true)]
+    #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::HELP)]
     Node(command::node::Node),
 }
 

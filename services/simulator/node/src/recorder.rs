@@ -11,7 +11,8 @@ use eddy_runtime::{ClockMode, Fault};
 use eddy_shared_types::{Command, MpcStatus, Sample};
 use serde::Serialize;
 
-/// Rows between flushes of the telemetry files.
+/// Rows between flushes of the telemetry files in lockstep; in realtime every row is flushed
+/// (one write per 50 ms), so a SIGKILLed simulator loses no flown period.
 const FLUSH_EVERY: u64 = 20;
 
 /// What a stack run reports at its end, beside the metrics.
@@ -90,7 +91,7 @@ impl Recorder {
             None => self.counts.missed_deadlines += u64::from(self.mode == ClockMode::Realtime),
         }
         self.rows += 1;
-        if self.rows.is_multiple_of(FLUSH_EVERY) {
+        if self.mode == ClockMode::Realtime || self.rows.is_multiple_of(FLUSH_EVERY) {
             self.flush()?;
         }
         Ok(())

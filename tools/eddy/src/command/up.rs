@@ -35,7 +35,10 @@ use crate::supervisor::{self, registry, Ending, Outcome, Plan};
 ///   timing.csv       per cycle: step, the MPC's solve_us, cycle_us (measurement published
 ///                    to command received)
 ///   run.json         completed, steps, mode, failsafe / missed-deadline / fallback /
-///                    rejected / stale counts, MPC failures, metrics
+///                    rejected / stale counts, MPC failures, metrics; after a simulator
+///                    failure (it is never restarted) the supervisor writes it instead:
+///                    completed = false, ended_by, steps and the counts read off the
+///                    rows kept, restarts; the CSVs are cut to complete rows, exit code 5
 ///   metrics.json and the figures, as `eddy mission`
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::HELP)]
@@ -83,6 +86,20 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
         plan.mode.name()
     );
     let outcome = supervisor::run(&plan, &entry)?;
+    if let Ending::Failed(why) = &outcome.ending {
+        if !plan.out.join("run.json").exists() {
+            // The simulator died without writing run.json (SIGKILL, a crash): the run is not
+            // restarted but ended here, with what it recorded kept.
+            drop(entry);
+            let kept = salvage(&plan, &outcome, why).with_context(|| format!("run {run}: keeping the results in {}", plan.out.display()))?;
+            eprintln!(
+                "eddy up: run {run} was ended by a simulator failure ({why}): {kept} complete cycles kept in {}; \
+                 run.json marks it (\"ended_by\"); no metrics or figures",
+                plan.out.display()
+            );
+            return Err(Failure::process(anyhow!("run {run}: {why}")));
+        }
+    }
     let results = MissionLog::read_stack(&plan.out, &plan.mission.scenario, plan.mission.controller.name())
         .and_then(|(log, file)| log.write_derived(&plan.out).map(|()| (log, file)));
     drop(entry);
@@ -95,7 +112,44 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
         Err(e) if failure.is_some() => eprintln!("eddy up: no results: {e:#}"),
         Err(e) => return Err(e.context(format!("run {run}: reading the results in {}", plan.out.display())).into()),
     }
-    failure.map_or(Ok(()), |e| Err(e.into()))
+    failure.map_or(Ok(()), |e| Err(Failure::process(e)))
+}
+
+/// After a simulator failure: cuts `timeseries.csv` and `timing.csv` back to their complete
+/// rows and writes a `run.json` that says the run was ended by the failure, with the counts
+/// read off the rows (no metrics: the simulator computes those). Returns the rows kept.
+fn salvage(plan: &Plan, outcome: &Outcome, why: &str) -> anyhow::Result<usize> {
+    use eddy_mission::TelemetryRow;
+    let mut rows = Vec::new();
+    for name in ["timeseries.csv", "timing.csv"] {
+        let path = plan.out.join(name);
+        let Ok(text) = std::fs::read_to_string(&path) else { continue };
+        let complete = text.rfind('\n').map_or("", |end| &text[..=end]);
+        let mut lines: Vec<&str> = complete.lines().collect();
+        if name == "timeseries.csv" {
+            // A row is complete when it parses (a line cut short by the kill does not).
+            while lines.len() > 1 && TelemetryRow::parse(lines[lines.len() - 1]).is_err() {
+                lines.pop();
+            }
+            rows = lines.iter().skip(1).filter_map(|l| TelemetryRow::parse(l).ok()).collect();
+        }
+        let mut kept = lines.join("\n");
+        kept.push('\n');
+        std::fs::write(&path, kept).with_context(|| format!("rewriting {}", path.display()))?;
+    }
+    let count = |flag: u32| rows.iter().filter(|r| r.flags & flag != 0).count();
+    let file = serde_json::json!({
+        "completed": false,
+        "ended_by": format!("simulator failure: {why}"),
+        "steps": rows.len(),
+        "mission_time_s": rows.last().map_or(0.0, |r| r.t),
+        "mode": plan.mode.name(),
+        "failsafe_cycles": count(1),
+        "fallback_cycles": count(2),
+        "restarts": outcome.restarts,
+    });
+    output::write_json(&plan.out.join("run.json"), &file)?;
+    Ok(rows.len())
 }
 
 /// The launch file with the flags applied.

@@ -8,12 +8,14 @@
 
 use std::collections::VecDeque;
 use std::io;
+use std::path::{Path, PathBuf};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use eddy_ipc::Transport;
 use eddy_runtime::exit as node_exit;
+use eddy_shared_types::Estimate;
 
 use super::control::ProcessStatus;
 use super::launch::{ProcessSpec, Restart, Role};
@@ -63,7 +65,7 @@ impl Children {
         for role in Role::ALL.into_iter().filter(|r| plan.launch.spec(*r).enabled) {
             let spec = plan.launch.spec(role).clone();
             let mut process = Process { role, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation: 1 };
-            let spawned = process.spawn(plan);
+            let spawned = process.spawn(plan, None);
             self.processes.push(process);
             spawned?;
         }
@@ -72,9 +74,10 @@ impl Children {
 
     /// Reaps what exited and restarts what is due; returns how the run ends if it does: the
     /// simulator finished, or a process is gone for good.
-    pub fn poll(&mut self, plan: &Plan, transport: &Transport) -> Option<Ending> {
+    /// `last_estimate` is the newest estimate seen: a restarted observer resumes from it.
+    pub fn poll(&mut self, plan: &Plan, transport: &Transport, last_estimate: Option<&Estimate>) -> Option<Ending> {
         let now = Instant::now();
-        self.processes.iter_mut().find_map(|p| p.poll(plan, transport, now))
+        self.processes.iter_mut().find_map(|p| p.poll(plan, transport, now, last_estimate))
     }
 
     /// Stops everything, in order: SIGTERM to the simulator (it flushes and writes
@@ -122,8 +125,8 @@ impl Children {
 }
 
 impl Process {
-    fn spawn(&mut self, plan: &Plan) -> anyhow::Result<()> {
-        let child = command(plan, self.role, &self.spec, self.generation)
+    fn spawn(&mut self, plan: &Plan, resume_file: Option<&Path>) -> anyhow::Result<()> {
+        let child = command(plan, self.role, &self.spec, self.generation, resume_file)
             .spawn()
             .map_err(|e| anyhow::anyhow!("cannot start the {}: {e}", self.role.name()))?;
         self.child = Some(child);
@@ -144,7 +147,7 @@ impl Process {
         self.child.is_some() && self.reap().is_none()
     }
 
-    fn poll(&mut self, plan: &Plan, transport: &Transport, now: Instant) -> Option<Ending> {
+    fn poll(&mut self, plan: &Plan, transport: &Transport, now: Instant, last_estimate: Option<&Estimate>) -> Option<Ending> {
         match self.state {
             State::Running => self.reap().and_then(|status| self.exited(status, now)),
             State::Restarting { at, .. } if now >= at => {
@@ -153,7 +156,14 @@ impl Process {
                 self.restarts += 1;
                 self.recent.push_back(now);
                 self.generation += u32::from(self.role == Role::Observer);
-                let spawned = self.spawn(plan);
+                let resume_file = match (self.role, last_estimate) {
+                    (Role::Observer, Some(e)) => match save_estimate(plan, e) {
+                        Ok(path) => Some(path),
+                        Err(e) => return Some(Ending::Failed(format!("saving the observer's last estimate: {e}"))),
+                    },
+                    _ => None,
+                };
+                let spawned = self.spawn(plan, resume_file.as_deref());
                 spawned.err().map(|e| Ending::Failed(e.to_string()))
             }
             _ => None,
@@ -219,9 +229,9 @@ impl Process {
 }
 
 /// `<exe> node <role> --run R --scenario S --controller C --mode M [--duration D] [--cpu N]`,
-/// the role's own flags, then the launch file's extra `args`; for the latency tool
+/// the role's own flags (a restarted observer: `--generation G --resume [--resume-file F]`), then the launch file's extra `args`; for the latency tool
 /// `<exe> latency --run R --out DIR [--cpu N]`.
-fn command(plan: &Plan, role: Role, spec: &ProcessSpec, generation: u32) -> Command {
+fn command(plan: &Plan, role: Role, spec: &ProcessSpec, generation: u32, resume_file: Option<&Path>) -> Command {
     // The supervisor's own binary, even if the file has been replaced (rebuilt) since it
     // started; `ps` shows its path.
     let mut cmd = Command::new("/proc/self/exe");
@@ -244,11 +254,28 @@ fn command(plan: &Plan, role: Role, spec: &ProcessSpec, generation: u32) -> Comm
     }
     match role {
         Role::Simulator => cmd.arg("--out").arg(&plan.out).args(["--subscribers", &plan.measurement_subscribers().to_string()]),
+        // A restarted observer (generation > 1) resumes from its predecessor's latest estimate
+        // when one is still to be had, and starts fresh otherwise (see `eddy node observer`).
+        Role::Observer if generation > 1 => {
+            cmd.args(["--generation", &generation.to_string(), "--resume"]);
+            match resume_file {
+                Some(path) => cmd.arg("--resume-file").arg(path),
+                None => &mut cmd,
+            }
+        }
         Role::Observer => cmd.args(["--generation", &generation.to_string()]),
         Role::Mpc | Role::Latency => &mut cmd,
     };
     cmd.args(&spec.args);
     detach(cmd)
+}
+
+/// Writes `e` where a restarted observer's `--resume-file` reads it: the run's registry
+/// directory, removed with the run.
+fn save_estimate(plan: &Plan, e: &Estimate) -> io::Result<PathBuf> {
+    let path = Path::new(super::registry::ROOT).join(plan.run.as_str()).join("resume-estimate.txt");
+    std::fs::write(&path, eddy_observer_node::estimate_text(e))?;
+    Ok(path)
 }
 
 /// Its own process group (a terminal's Ctrl-C reaches only the supervisor, which stops the

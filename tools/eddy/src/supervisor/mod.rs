@@ -18,7 +18,7 @@ use anyhow::Context;
 use eddy_ipc::{remove_run_files, Inbox, RunName, StackServices, StackSettings, Transport};
 use eddy_mission::MissionConfig;
 use eddy_runtime::ClockMode;
-use eddy_shared_types::Measurement;
+use eddy_shared_types::{Estimate, Measurement};
 use serde_json::{json, Value};
 
 use children::Children;
@@ -85,6 +85,8 @@ pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
         plan,
         services: transport.create_services(&settings)?,
         measurements: transport.inbox(&settings)?,
+        estimates: transport.inbox(&settings)?,
+        last_estimate: None,
         transport,
         calls: control::serve(entry.listener.try_clone()?),
         children: Children::default(),
@@ -106,6 +108,10 @@ struct Supervisor<'a> {
     /// Kept for the whole run: a service vanishes with its last handle.
     services: StackServices,
     measurements: Inbox<Measurement>,
+    /// The observers' estimates, watched for the newest one: a restarted observer resumes
+    /// from it (its dead predecessor publishes nothing more).
+    estimates: Inbox<Estimate>,
+    last_estimate: Option<Estimate>,
     calls: Receiver<Call>,
     children: Children,
     started: Instant,
@@ -119,7 +125,15 @@ impl Supervisor<'_> {
             if shutdown.load(Ordering::Relaxed) {
                 return Ending::Stopped("by a signal");
             }
-            if let Some(ending) = self.children.poll(self.plan, &self.transport) {
+            let last = &mut self.last_estimate;
+            if let Err(e) = self.estimates.drain(|e| {
+                if last.is_none_or(|l| e.header.seq >= l.header.seq) {
+                    *last = Some(*e);
+                }
+            }) {
+                return Ending::Failed(format!("watching the estimates: {e}"));
+            }
+            if let Some(ending) = self.children.poll(self.plan, &self.transport, self.last_estimate.as_ref()) {
                 return ending;
             }
             let cycle = &mut self.cycle;
@@ -163,10 +177,10 @@ impl Supervisor<'_> {
     /// Stops the children, then releases the run's ports and services; from now on the
     /// control socket answers that the run is shutting down.
     fn stop(self, ending: Ending) -> Outcome {
-        let Self { mut children, calls, measurements, services, transport, .. } = self;
+        let Self { mut children, calls, measurements, estimates, services, transport, .. } = self;
         drop(calls);
         children.stop();
-        drop((measurements, services, transport));
+        drop((measurements, estimates, services, transport));
         Outcome { ending, restarts: children.restarts() }
     }
 }

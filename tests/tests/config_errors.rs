@@ -1,0 +1,188 @@
+//! Issue 7, item 4: invalid configuration and command lines (launch files, scenario files,
+//! `eddy up` flags, node and latency flags) are refused before anything starts, with an error
+//! that names the field and exit code 2: no output directory, no registry entry, no process
+//! and no file in /dev/shm or below the run's iceoryx2 root path.
+
+use std::process::{Command, Output};
+
+use eddy_tests::{eddy, Run};
+
+/// Runs `eddy <args>` (`RUN` and `OUT` replaced by the run's name and output directory) and
+/// checks the refusal.
+fn assert_refused(run: &Run, args: &[&str], named: &str) {
+    let out = run.out();
+    let out = out.to_str().expect("UTF-8 path");
+    let args: Vec<&str> = args.iter().map(|a| if *a == "RUN" { run.name.as_str() } else if *a == "OUT" { out } else { a }).collect();
+    let output: Output = Command::new(eddy()).args(&args).output().expect("running eddy");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(stderr.contains(named), "{args:?}: the error does not name {named:?}: {stderr}");
+    assert!(!run.out().exists(), "{args:?}: created the output directory");
+    assert!(!run.registered(), "{args:?}: registered the run");
+    assert!(run.files().is_empty(), "{args:?}: created {:?}", run.files());
+    assert!(run.processes().is_empty(), "{args:?}: started {:?}", run.processes());
+}
+
+/// `eddy up --run RUN --out OUT --launch <text> <extra>`.
+fn assert_launch_refused(text: &str, named: &str) {
+    let run = Run::new();
+    let launch = run.launch_file("bad.toml", text);
+    let launch = launch.to_str().expect("UTF-8 path");
+    assert_refused(&run, &["up", "--run", "RUN", "--out", "OUT", "--launch", launch], named);
+}
+
+fn assert_up_refused(flags: &[&str], named: &str) {
+    let run = Run::new();
+    let mut args = vec!["up", "--run", "RUN", "--out", "OUT"];
+    args.extend(flags);
+    assert_refused(&run, &args, named);
+}
+
+fn assert_node_refused(role: &str, flags: &[&str], named: &str) {
+    let run = Run::new();
+    let mut args = vec!["node", role, "--run", "RUN"];
+    if role == "simulator" {
+        args.extend(["--out", "OUT"]);
+    }
+    args.extend(flags);
+    assert_refused(&run, &args, named);
+}
+
+// The launch file.
+
+#[test]
+fn launch_an_unknown_key_is_named() {
+    assert_launch_refused("[processes.mpc]\nrestarts = 3\n", "restarts");
+}
+
+#[test]
+fn launch_an_unknown_process_is_named() {
+    assert_launch_refused("[processes.planner]\nrestart = \"never\"\n", "planner");
+}
+
+#[test]
+fn launch_a_value_out_of_range_is_named() {
+    assert_launch_refused("[processes.observer]\nbackoff_ms = 100000\n", "processes.observer.backoff_ms");
+}
+
+#[test]
+fn launch_a_bad_restart_policy_is_named() {
+    assert_launch_refused("[processes.observer]\nrestart = \"always\"\n", "restart = \"always\"");
+}
+
+#[test]
+fn launch_restarting_the_simulator_is_refused() {
+    assert_launch_refused("[processes.simulator]\nrestart = \"on-failure\"\n", "processes.simulator.restart");
+}
+
+#[test]
+fn launch_a_cpu_the_machine_lacks_is_named() {
+    assert_launch_refused("[processes.mpc]\ncpu = 4096\n", "cpu = 4096");
+}
+
+#[test]
+fn launch_too_many_restarts_are_named() {
+    assert_launch_refused("[processes.mpc]\nmax_restarts = 101\n", "max_restarts = 101");
+}
+
+#[test]
+fn launch_a_zero_window_is_named() {
+    assert_launch_refused("[processes.observer]\nwindow_s = 0\n", "processes.observer.window_s");
+}
+
+#[test]
+fn launch_a_wrong_type_is_named() {
+    assert_launch_refused("[run]\nmode = 3\n", "mode");
+}
+
+#[test]
+fn launch_an_unknown_mode_is_named() {
+    assert_launch_refused("[run]\nmode = \"fast\"\n", "fast");
+}
+
+#[test]
+fn launch_a_missing_file_is_named() {
+    assert_up_refused(&["--launch", "/nonexistent/eddy-launch.toml"], "--launch");
+}
+
+// The scenario.
+
+#[test]
+fn up_an_unknown_scenario_is_named() {
+    assert_up_refused(&["--scenario", "nosuch"], "--scenario nosuch");
+}
+
+#[test]
+fn up_a_scenario_file_with_an_unknown_key_is_named() {
+    let run = Run::new();
+    let scenario = run.launch_file("bad-scenario.toml", "name = \"bad\"\ndepht_m = 30\n");
+    let scenario = scenario.to_str().expect("UTF-8 path");
+    assert_refused(&run, &["up", "--run", "RUN", "--out", "OUT", "--scenario", scenario], "depht_m");
+}
+
+// `eddy up` flags.
+
+#[test]
+fn up_a_negative_duration_is_named() {
+    assert_up_refused(&["--duration=-1"], "--duration");
+}
+
+#[test]
+fn up_an_unknown_mode_is_named() {
+    assert_up_refused(&["--mode", "fast"], "--mode");
+}
+
+#[test]
+fn up_an_unknown_controller_is_named() {
+    assert_up_refused(&["--controller", "pid"], "--controller");
+}
+
+#[test]
+fn up_a_bad_run_name_is_named() {
+    let run = Run::new();
+    assert_refused(&run, &["up", "--run", "Bad_Name", "--out", "OUT"], "--run");
+}
+
+// Node and latency flags.
+
+#[test]
+fn node_mpc_a_bad_inject_delay_is_named() {
+    assert_node_refused("mpc", &["--inject-delay-ms", "soon"], "--inject-delay-ms");
+}
+
+#[test]
+fn node_observer_an_unknown_kind_is_named() {
+    assert_node_refused("observer", &["--kind", "kalman"], "--kind");
+}
+
+#[test]
+fn node_observer_a_resume_file_without_resume_is_refused() {
+    assert_node_refused("observer", &["--resume-file", "/tmp/none.txt"], "--resume");
+}
+
+#[test]
+fn node_observer_a_missing_resume_file_is_named() {
+    assert_node_refused("observer", &["--resume", "--resume-file", "/nonexistent/estimate.txt"], "--resume-file");
+}
+
+#[test]
+fn node_simulator_without_out_is_named() {
+    let run = Run::new();
+    assert_refused(&run, &["node", "simulator", "--run", "RUN"], "--out");
+}
+
+#[test]
+fn node_simulator_a_negative_duration_is_named() {
+    assert_node_refused("simulator", &["--duration=-5"], "--duration");
+}
+
+#[test]
+fn node_a_bad_scenario_is_named() {
+    assert_node_refused("mpc", &["--scenario", "nosuch"], "--scenario");
+}
+
+#[test]
+fn latency_an_unknown_flag_is_named() {
+    let run = Run::new();
+    assert_refused(&run, &["latency", "--run", "RUN", "--out", "OUT", "--bogus"], "--bogus");
+}
