@@ -7,6 +7,12 @@
 //!
 //! The runs are lockstep, paced by the mpc's `--inject-delay-ms` so that they are still
 //! running when they are killed.
+//!
+//! Each start is watched with `eddy status` while the new supervisor claims the run's name
+//! over the entry its SIGKILLed predecessor left in the registry: this is the test that found
+//! the registry race (an `eddy status` that found the dead entry stale removed the new
+//! supervisor's control socket, so that run ran on unreachable, "not live"; or `eddy up`
+//! failed with "cannot remove the stale control.sock"), fixed by the registry's lock.
 
 use std::time::Duration;
 
@@ -15,7 +21,6 @@ use eddy_tests::{child_pids, paced_launch, signal, wait_gone, Run};
 const RUNS: usize = 20;
 
 #[test]
-#[ignore = "open bug: in one CI-like run the 16th stack after a SIGKILLed predecessor never reached cycle 5 (see the issue 7 note); run with --ignored"]
 fn twenty_sigkilled_runs_leave_nothing_once_the_next_has_started() {
     let run = Run::new();
     let launch = run.launch_file("paced.toml", &paced_launch(20));

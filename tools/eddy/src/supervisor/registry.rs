@@ -1,9 +1,18 @@
 //! The run registry: `/tmp/eddy/runs/<run>/` holds a live supervisor's `supervisor.pid` and
 //! its control socket `control.sock`. A run is live while its socket accepts connections, so
 //! an entry whose supervisor died, even by SIGKILL, is stale; whoever finds it removes it.
+//!
+//! Finding an entry stale and removing it is two steps, so every change to the registry
+//! (claiming a name, removing a stale entry, a supervisor removing its own) happens under
+//! the registry's lock, `/tmp/eddy/runs.lock` (`flock`, released by the kernel when its
+//! holder dies). Without it, an `eddy status` that had just found the entry of a SIGKILLed
+//! supervisor stale could remove it after the next `eddy up` of the name had claimed it: that
+//! supervisor then ran on, unreachable (`eddy status` and `eddy down`: "not live"), or failed
+//! to start ("cannot remove the stale control.sock").
 
-use std::fs;
+use std::fs::{self, File, OpenOptions};
 use std::io::ErrorKind;
+use std::os::fd::AsRawFd;
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 
@@ -16,6 +25,26 @@ use crate::exit::Failure;
 pub const ROOT: &str = "/tmp/eddy/runs";
 const SOCKET: &str = "control.sock";
 const PID: &str = "supervisor.pid";
+/// The registry's lock (beside [`ROOT`], so that it is no entry).
+const LOCK: &str = "/tmp/eddy/runs.lock";
+
+/// The registry's lock, held until dropped.
+struct Lock(#[allow(dead_code)] File);
+
+/// Takes the registry's lock, waiting while another process holds it (each holds it for a
+/// few file operations).
+fn lock() -> std::io::Result<Lock> {
+    fs::create_dir_all(ROOT)?;
+    let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(LOCK).or_else(|_| File::open(LOCK))?;
+    // SAFETY: flock on a descriptor this function owns.
+    while unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) } != 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != ErrorKind::Interrupted {
+            return Err(e);
+        }
+    }
+    Ok(Lock(file))
+}
 
 /// A run name claimed by this process, with its bound control socket; the entry is removed
 /// on drop.
@@ -30,6 +59,7 @@ pub fn claim(run: &RunName) -> Result<Entry, Failure> {
     let dir = Path::new(ROOT).join(run.as_str());
     let socket = dir.join(SOCKET);
     let bind = || UnixListener::bind(&socket).with_context(|| format!("cannot bind {}", socket.display()));
+    let _lock = lock().with_context(|| format!("cannot lock {LOCK}"))?;
     fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let listener = match UnixListener::bind(&socket) {
         Err(e) if e.kind() == ErrorKind::AddrInUse => {
@@ -48,6 +78,7 @@ pub fn claim(run: &RunName) -> Result<Entry, Failure> {
 
 impl Drop for Entry {
     fn drop(&mut self) {
+        let _lock = lock();
         let _ = fs::remove_dir_all(&self.dir);
     }
 }
@@ -71,14 +102,17 @@ fn answers(socket: &Path) -> bool {
     }
 }
 
-/// The live runs by name, sorted; stale entries are removed on the way.
+/// The live runs by name, sorted; stale entries are removed on the way (under the
+/// registry's lock: none is claimed meanwhile; without the lock, e.g. another user's, they
+/// are left).
 pub fn live_runs() -> Vec<String> {
+    let lock = lock().ok();
     let Ok(entries) = fs::read_dir(ROOT) else { return Vec::new() };
     let mut live = Vec::new();
     for dir in entries.flatten().map(|e| e.path()) {
         if answers(&dir.join(SOCKET)) {
             live.extend(dir.file_name().map(|n| n.to_string_lossy().into_owned()));
-        } else {
+        } else if lock.is_some() {
             let _ = fs::remove_dir_all(&dir);
         }
     }
