@@ -48,7 +48,8 @@ pub struct Estimate {
     pub header: Header,
     /// [`ObserverKind`] as `u32`.
     pub kind: u32,
-    /// No bits are defined in this layout version; always 0.
+    /// Bit set of [`Estimate::SHADOW`], [`Estimate::TAKEOVER`] and [`Estimate::ABANDON`]; 0
+    /// for an observer in charge.
     pub flags: u32,
     /// Estimated pose eta: m and rad.
     pub z1: [f64; 6],
@@ -66,8 +67,22 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    /// No flag bits are defined in this layout version.
-    const DEFINED_FLAGS: u32 = 0;
+    /// From an observer in shadow: a newer generation that runs beside the one in charge
+    /// during a swap and must not be used for control.
+    pub const SHADOW: u32 = 1 << 0;
+    /// With [`Estimate::SHADOW`]: the shadow's announcement, sent once before its first
+    /// estimate. `header.seq` is the cycle its generation takes over at; the state is the one
+    /// it resumed from.
+    pub const TAKEOVER: u32 = 1 << 1;
+    /// With [`Estimate::SHADOW`]: the shadow gives up (its output was invalid) and will not
+    /// take over; `header.seq` is the cycle it gave up at.
+    pub const ABANDON: u32 = 1 << 2;
+    const DEFINED_FLAGS: u32 = Self::SHADOW | Self::TAKEOVER | Self::ABANDON;
+
+    /// Whether an observer in charge published this (no shadow flag).
+    pub fn in_charge(&self) -> bool {
+        self.flags & Self::SHADOW == 0
+    }
 
     /// The observer that produced this estimate.
     pub fn observer_kind(&self) -> Result<ObserverKind, SampleError> {
@@ -178,7 +193,7 @@ mod tests {
 
     #[test]
     fn undefined_flags_are_rejected() {
-        let e = Estimate { flags: 1, ..good() };
+        let e = Estimate { flags: 1 << 3, ..good() };
         assert!(matches!(
             e.validate(),
             Err(SampleError::UnknownFlags { .. })

@@ -29,6 +29,7 @@ enum Command {
     Up(command::up::UpArgs),
     Status(command::status::StatusArgs),
     Down(command::down::DownArgs),
+    SwapObserver(command::swap_observer::SwapObserverArgs),
     Latency(command::latency::LatencyArgs),
     #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::HELP)]
     Node(command::node::Node),
@@ -49,6 +50,7 @@ fn main() -> ExitCode {
         Command::Up(args) => command::up::run(args),
         Command::Status(args) => command::status::run(args),
         Command::Down(args) => command::down::run(args),
+        Command::SwapObserver(args) => command::swap_observer::run(args),
         Command::Latency(args) => command::latency::run(args),
         Command::Node(_) => unreachable!("dispatched above"),
     };

@@ -1,7 +1,8 @@
 //! The latency tool's logic, free of I/O: the six stages of a control cycle, the recorder that
 //! matches each cycle's samples by `seq` into one HdrHistogram per stage (1 µs to 60 s, 3
 //! significant digits) while counting deadline misses and lost, duplicated or out-of-order
-//! samples, the `latency.json` report, and the `.hgrm` percentile-distribution files.
+//! samples and finding the observer hand-overs with the worst cycle around each, the
+//! `latency.json` report, and the `.hgrm` percentile-distribution files.
 //!
 //! ```
 //! use eddy_latency::{Provenance, Recorder, Report};
@@ -24,7 +25,9 @@ mod recorder;
 mod report;
 mod sequence;
 mod stage;
+mod swap;
 
 pub use recorder::{Recorder, Recording, Samples, WorstCycle, HIGHEST_NS, LATE_WINDOW, LOWEST_NS, SIGNIFICANT_DIGITS};
-pub use report::{Provenance, Report, StageStats, Worst, SCHEMA_VERSION};
+pub use report::{Provenance, Report, StageStats, SwapReport, Worst, SCHEMA_VERSION};
 pub use stage::Stage;
+pub use swap::{SwapWindow, AFTER as SWAP_AFTER, BEFORE as SWAP_BEFORE};

@@ -14,6 +14,7 @@ use hdrhistogram::Histogram;
 
 use crate::sequence::{Arrival, SeqAccount};
 use crate::stage::{reach, Stage};
+use crate::swap::{SwapWindow, SwapWindows};
 
 /// Lowest discernible value of the histograms: 1 µs, in ns.
 pub const LOWEST_NS: u64 = 1_000;
@@ -71,6 +72,8 @@ pub struct Recording {
     pub samples: Samples,
     /// One histogram per stage, in [`Stage::ALL`] order, in ns.
     pub histograms: [Histogram<u64>; 6],
+    /// The observer hand-overs (swaps, restarts), each with the worst cycle around it.
+    pub swaps: Vec<SwapWindow>,
 }
 
 /// One half of a cycle whose other half has not arrived yet.
@@ -87,6 +90,7 @@ pub struct Recorder {
     records: SeqAccount,
     commands: SeqAccount,
     waiting: BTreeMap<u64, Waiting>,
+    swaps: SwapWindows,
     recording: Recording,
 }
 
@@ -98,6 +102,7 @@ impl Recorder {
             records: SeqAccount::default(),
             commands: SeqAccount::default(),
             waiting: BTreeMap::new(),
+            swaps: SwapWindows::default(),
             recording: Recording {
                 cycles: 0,
                 misses: 0,
@@ -107,6 +112,7 @@ impl Recorder {
                 worst: None,
                 samples: Samples::default(),
                 histograms: std::array::from_fn(|_| histogram()),
+                swaps: Vec::new(),
             },
         }
     }
@@ -173,6 +179,7 @@ impl Recorder {
         recording.samples.lost = self.records.lost();
         recording.samples.duplicated = self.records.duplicates() + self.commands.duplicates();
         recording.samples.out_of_order = self.records.out_of_order() + self.commands.out_of_order();
+        recording.swaps = self.swaps.finish();
         recording
     }
 
@@ -213,11 +220,12 @@ impl Recorder {
             }
         }
         let Some((ns, stage)) = reach(&stamps) else { return };
-        let missed = self.missed(c);
+        let cycle = WorstCycle { seq: c.header.seq, sim_time_s: c.header.sim_time_s, stage, ns, missed: self.missed(c) };
         let worst = &mut self.recording.worst;
-        if worst.is_none_or(|w| (missed, ns) > (w.missed, w.ns)) {
-            *worst = Some(WorstCycle { seq: c.header.seq, sim_time_s: c.header.sim_time_s, stage, ns, missed });
+        if worst.is_none_or(|w| (cycle.missed, cycle.ns) > (w.missed, w.ns)) {
+            *worst = Some(cycle);
         }
+        self.swaps.cycle(cycle, c.header.generation);
     }
 }
 

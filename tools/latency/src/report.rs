@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
-use crate::recorder::Recording;
+use crate::recorder::{Recording, WorstCycle};
+use crate::swap::SwapWindow;
 use crate::stage::Stage;
 
 /// Version of the `latency.json` layout.
@@ -75,6 +76,59 @@ pub struct Report {
     pub rejected_samples: u64,
     /// Every stage, in pipeline order.
     pub stages: BTreeMap<Stage, StageStats>,
+    /// The observer hand-overs (swaps, and restarts), each with its window of cycles and the
+    /// worst cycle in it.
+    #[serde(default)]
+    pub swaps: Vec<SwapReport>,
+}
+
+/// One observer hand-over: the first cycle flown with the new generation, and the window
+/// around it (from [`crate::SWAP_BEFORE`] cycles before to [`crate::SWAP_AFTER`] after).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SwapReport {
+    pub seq: u64,
+    pub sim_time_s: f64,
+    pub from_generation: u32,
+    pub to_generation: u32,
+    pub first_seq: u64,
+    pub last_seq: u64,
+    pub cycles: u64,
+    pub misses: u64,
+    pub worst: Option<Worst>,
+}
+
+impl Worst {
+    fn of(w: &WorstCycle) -> Self {
+        Self { seq: w.seq, sim_time_s: w.sim_time_s, stage: w.stage, us: us(w.ns as f64) }
+    }
+
+    fn line(&self) -> String {
+        format!("seq {} at t = {:.2} s, {:.1} µs, longest stage {}", self.seq, self.sim_time_s, self.us, self.stage.name())
+    }
+}
+
+impl SwapReport {
+    fn of(w: &SwapWindow) -> Self {
+        Self {
+            seq: w.seq,
+            sim_time_s: w.sim_time_s,
+            from_generation: w.from_generation,
+            to_generation: w.to_generation,
+            first_seq: w.first,
+            last_seq: w.last,
+            cycles: w.cycles,
+            misses: w.misses,
+            worst: w.worst.as_ref().map(Worst::of),
+        }
+    }
+
+    fn line(&self) -> String {
+        let worst = self.worst.as_ref().map_or_else(|| "none measured".to_owned(), Worst::line);
+        format!(
+            "swap at seq {} (t = {:.2} s), generation {} → {}: cycles {} … {}, {} recorded, {} missed; worst {worst}",
+            self.seq, self.sim_time_s, self.from_generation, self.to_generation, self.first_seq, self.last_seq, self.cycles, self.misses
+        )
+    }
 }
 
 /// ns → µs.
@@ -113,12 +167,13 @@ impl Report {
             misses: recording.misses,
             failsafe_cycles: recording.failsafe,
             unanswered_cycles: recording.unanswered,
-            worst: recording.worst.map(|w| Worst { seq: w.seq, sim_time_s: w.sim_time_s, stage: w.stage, us: us(w.ns as f64) }),
+            worst: recording.worst.as_ref().map(Worst::of),
             lost_samples: recording.samples.lost,
             duplicate_samples: recording.samples.duplicated,
             out_of_order_samples: recording.samples.out_of_order,
             rejected_samples: recording.samples.rejected,
             stages: stages.map(|(&stage, h)| (stage, StageStats::of(h))).collect(),
+            swaps: recording.swaps.iter().map(SwapReport::of).collect(),
         }
     }
 
@@ -143,9 +198,10 @@ impl Report {
             self.misses, self.failsafe_cycles, self.unanswered_cycles, self.lost_samples, self.duplicate_samples, self.out_of_order_samples, self.rejected_samples
         ));
         lines.push(match &self.worst {
-            Some(w) => format!("worst cycle: seq {} at t = {:.2} s, {:.1} µs, longest stage {}", w.seq, w.sim_time_s, w.us, w.stage.name()),
+            Some(w) => format!("worst cycle: {}", w.line()),
             None => "worst cycle: none measured".to_owned(),
         });
+        lines.extend(self.swaps.iter().map(SwapReport::line));
         lines.join("\n") + "\n"
     }
 }

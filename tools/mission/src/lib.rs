@@ -6,6 +6,7 @@ pub mod metrics;
 pub mod runner;
 pub mod scenario;
 pub mod stage;
+pub mod swap;
 pub mod telemetry;
 
 pub use controller::ControllerKind;

@@ -2,7 +2,10 @@
 //! runs guidance and the adaptive MPC, and sends the command.
 //!
 //! Estimates are selected by generation, never by arrival order: from the cycle the MPC first
-//! sees a newer generation it uses only that one (the observer hand-over). Without an estimate
+//! sees a newer generation in charge it uses only that one (the observer hand-over). A swap's
+//! shadow observer is never used; its announcement names the cycle it takes over at, and
+//! from that cycle the MPC waits for the new generation's estimate rather than take the old
+//! one's (within the timeout; an abandonment cancels the wait). Without an estimate
 //! of the cycle within `--estimate-timeout-ms` (the observer is missing or late) it falls back
 //! to the measured state with d̂ = 0, flags the command, and counts it.
 
@@ -76,6 +79,8 @@ struct Cycle {
     measurement: Option<(Measurement, Instant)>,
     estimates: BTreeMap<u64, Estimate>,
     generation: u32,
+    /// A swap's announced generation and the cycle it takes over at.
+    takeover: Option<(u32, u64)>,
     done: Option<u64>,
 }
 
@@ -87,12 +92,21 @@ impl Cycle {
     }
 
     fn offer_estimate(&mut self, e: &Estimate) {
+        if !e.in_charge() {
+            let announced = e.flags & Estimate::TAKEOVER != 0 && e.header.generation > self.generation;
+            let abandoned = e.flags & Estimate::ABANDON != 0 && self.takeover.is_some_and(|(g, _)| g == e.header.generation);
+            if announced || abandoned {
+                self.takeover = announced.then_some((e.header.generation, e.header.seq));
+            }
+            return; // a shadow's estimate is never used
+        }
         if e.header.generation < self.generation || self.done.is_some_and(|d| e.header.seq <= d) {
             return; // an older observer's, or a finished cycle's
         }
         if e.header.generation > self.generation {
             self.generation = e.header.generation;
             self.estimates.clear();
+            self.takeover = self.takeover.filter(|(g, _)| *g > self.generation);
         }
         self.estimates.insert(e.header.seq, *e);
     }
@@ -104,8 +118,12 @@ impl Cycle {
         let seq = m.header.seq;
         let found = self.estimates.get(&seq).copied();
         let fallback = found.is_none();
-        if fallback && since.elapsed() < timeout {
+        let awaited = self.takeover.is_some_and(|(_, at)| seq >= at);
+        if (fallback || awaited) && since.elapsed() < timeout {
             return None;
+        }
+        if awaited {
+            self.takeover = None; // the new generation did not come: the old one stays
         }
         let e = found.unwrap_or_else(|| measured_state(&m, self.generation));
         // The command carries every stage's stamps: the measurement's, the observer's, and the

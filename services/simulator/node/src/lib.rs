@@ -48,6 +48,11 @@ pub struct Args {
     /// How long to wait for them (s)
     #[arg(long, default_value_t = 20.0)]
     pub startup_timeout_s: f64,
+    /// Lockstep: a scripted observer swap's first cycle; before it, wait (up to
+    /// --startup-timeout-s) for one more measurement subscriber, the new observer, so that it
+    /// sees every cycle from this one on (repeatable)
+    #[arg(long, value_name = "K")]
+    pub swap_step: Vec<u64>,
 }
 
 pub fn main(args: &Args) -> std::process::ExitCode {
@@ -82,6 +87,8 @@ fn run(args: &Args) -> Result<(), Fault> {
         let k = stage.step_count();
         if args.node.mode == ClockMode::Realtime {
             sleep_until(epoch + ts * k as u32);
+        } else if args.swap_step.contains(&k) {
+            await_swap(&ports, args, k, &shutdown);
         }
         let mut m = stage.measure();
         m.header.stamps.measurement_published_ns = monotonic_ns();
@@ -130,6 +137,19 @@ fn wait_for_peers(ports: &Ports, args: &Args, shutdown: &Shutdown) -> Result<(),
         std::thread::sleep(Duration::from_millis(5));
     }
     Ok(())
+}
+
+/// Waits until the new observer of the swap at cycle `k` subscribes, or gives up after
+/// `--startup-timeout-s` (the supervisor then reports the swap abandoned).
+fn await_swap(ports: &Ports, args: &Args, k: u64, shutdown: &Shutdown) {
+    let until = Instant::now() + Duration::from_secs_f64(args.startup_timeout_s);
+    while ports.measurements.subscribers() <= args.subscribers && !shutdown.requested() {
+        if Instant::now() > until {
+            eprintln!("simulator: no new observer subscribed for the swap at cycle {k}; flying on");
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
 }
 
 /// Command k if it arrives, valid, before `deadline`. Commands of other cycles are dropped and

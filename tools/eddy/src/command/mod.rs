@@ -8,4 +8,5 @@ pub mod node;
 pub mod up;
 pub mod status;
 pub mod down;
+pub mod swap_observer;
 pub mod latency;

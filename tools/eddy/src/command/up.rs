@@ -3,6 +3,7 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{anyhow, Context};
 use eddy_ipc::RunName;
+use eddy_mission::swap::{SwapAt, SwapPlan};
 use eddy_mission::{ControllerKind, MissionConfig};
 use eddy_runtime::ClockMode;
 
@@ -23,6 +24,11 @@ use crate::supervisor::{self, registry, Ending, Outcome, Plan};
 /// (its processes killed, even by SIGKILL) is removed before the start, and nothing of the
 /// run is left in /dev/shm or /tmp/iceoryx2 after it. `eddy status` and `eddy down` find the
 /// run by its name while it runs.
+///
+/// --swap-at (or the launch file's [swap]) swaps the observer at a simulated time, and
+/// `eddy swap-observer` at once: the new observer resumes from the latest estimate, runs in
+/// shadow, then takes over and the old one exits; a failed swap leaves the old one in
+/// charge. In lockstep a run with swaps equals `eddy mission --swap-at` with the same swaps.
 ///
 /// The built-in launch file flies the paper's vortex scenario with FTESO-MPC in lockstep to
 /// the end of the mission; the README shows it with every key. The flags below override its
@@ -64,6 +70,10 @@ pub struct UpArgs {
     /// Output directory [default: out/up-<run>; out/<run> if the name starts with up-]
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Swap the observer at simulated time SECONDS to KIND (fteso, leso, none), e.g. 20:leso;
+    /// repeatable, replaces the launch file's [swap] at [default: the launch file's]
+    #[arg(long, value_name = "SECONDS:KIND")]
+    swap_at: Vec<SwapAt>,
     /// Overwrite results already in --out
     #[arg(long)]
     force: bool,
@@ -163,7 +173,11 @@ fn plan(args: &UpArgs) -> Result<Plan, Failure> {
     let run = args.run.clone().unwrap_or_else(generated_name);
     let out = args.out.clone().unwrap_or_else(|| default_out(&run));
     let exe = std::env::current_exe().context("locating the eddy binary")?;
-    Ok(Plan { run, exe, launch, scenario_arg, mission: MissionConfig::new(scenario, controller), mode, duration, out })
+    let at = if args.swap_at.is_empty() { launch.swap.at.clone() } else { args.swap_at.clone() };
+    let swaps = SwapPlan { at, ..launch.swap.clone() };
+    let mission = MissionConfig::new(scenario, controller);
+    swaps.check(mission.plant.ts).map_err(|e| Failure::usage(anyhow!("--swap-at / [swap]: {e}")))?;
+    Ok(Plan { run, exe, launch, scenario_arg, mission, mode, duration, out, swaps })
 }
 
 fn read_launch(path: Option<&Path>) -> Result<Launch, Failure> {

@@ -14,8 +14,9 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use eddy_ipc::Transport;
+use eddy_mission::swap::ObserverKind;
 use eddy_runtime::exit as node_exit;
-use eddy_shared_types::Estimate;
+use eddy_shared_types::{Estimate, Measurement};
 
 use super::control::ProcessStatus;
 use super::launch::{ProcessSpec, Restart, Role};
@@ -28,6 +29,8 @@ const SIMULATOR_GRACE: Duration = Duration::from_millis(400);
 const STOP_GRACE: Duration = Duration::from_millis(900);
 /// Reaping interval while stopping.
 const POLL: Duration = Duration::from_millis(5);
+/// How long an observer replaced in a swap gets to exit after SIGTERM before SIGKILL.
+const RETIRE_GRACE: Duration = Duration::from_secs(1);
 
 /// Where a process is.
 #[derive(Clone, Copy, Debug)]
@@ -50,12 +53,31 @@ struct Process {
     recent: VecDeque<Instant>,
     /// The observer's generation: a restarted observer publishes under the next one.
     generation: u32,
+    /// The observer's kind once a swap has changed it from the controller's.
+    kind: Option<ObserverKind>,
 }
 
-/// The stack's processes, in start order.
+/// How a swap's new observer starts, beyond what [`Process`] knows.
+#[derive(Clone, Copy, Debug)]
+pub struct Shadow<'a> {
+    pub shadow_cycles: u64,
+    /// The resume file (lockstep: the estimate with its measurement); none: it resumes from
+    /// the live estimates of the observer in charge.
+    pub resume_file: Option<&'a Path>,
+    /// `--inject-fault` for the new observer (testing).
+    pub fault: Option<&'a str>,
+}
+
+/// The stack's processes, in start order; during a swap the new observer beside them, and
+/// after it the replaced one until it has exited.
 #[derive(Default)]
 pub struct Children {
     processes: Vec<Process>,
+    incoming: Option<Process>,
+    retiring: Vec<(Child, Instant)>,
+    /// The highest observer generation given out: every new observer process, restarted or
+    /// swapped in, gets a generation of its own.
+    highest: u32,
 }
 
 impl Children {
@@ -64,8 +86,8 @@ impl Children {
     pub fn start(&mut self, plan: &Plan) -> anyhow::Result<()> {
         for role in Role::ALL.into_iter().filter(|r| plan.launch.spec(*r).enabled) {
             let spec = plan.launch.spec(role).clone();
-            let mut process = Process { role, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation: 1 };
-            let spawned = process.spawn(plan, None);
+            let mut process = Process { role, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation: 1, kind: None };
+            let spawned = process.spawn(plan, None, None);
             self.processes.push(process);
             spawned?;
         }
@@ -77,13 +99,74 @@ impl Children {
     /// `last_estimate` is the newest estimate seen: a restarted observer resumes from it.
     pub fn poll(&mut self, plan: &Plan, transport: &Transport, last_estimate: Option<&Estimate>) -> Option<Ending> {
         let now = Instant::now();
-        self.processes.iter_mut().find_map(|p| p.poll(plan, transport, now, last_estimate))
+        self.retiring.retain_mut(|(child, since)| {
+            if now.duration_since(*since) > RETIRE_GRACE {
+                let _ = child.kill();
+            }
+            !matches!(child.try_wait(), Ok(Some(_)))
+        });
+        let floor = self.highest;
+        let ending = self.processes.iter_mut().find_map(|p| p.poll(plan, transport, now, last_estimate, floor));
+        self.highest = self.processes.iter().map(|p| p.generation).fold(floor, u32::max);
+        ending
+    }
+
+    /// The generation and kind of the observer in charge, and whether it runs.
+    pub fn observer(&self) -> (u32, Option<ObserverKind>, bool) {
+        let p = self.processes.iter().find(|p| p.role == Role::Observer).expect("the stack has an observer");
+        (p.generation, p.kind, matches!(p.state, State::Running))
+    }
+
+    /// Starts a swap's new observer of `kind` under the next generation; returns it.
+    pub fn begin_swap(&mut self, plan: &Plan, kind: ObserverKind, shadow: &Shadow) -> anyhow::Result<u32> {
+        let observer = self.processes.iter().find(|p| p.role == Role::Observer).expect("the stack has an observer");
+        let spec = observer.spec.clone();
+        let generation = observer.generation.max(self.highest) + 1;
+        self.highest = generation;
+        let mut process = Process { role: Role::Observer, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation, kind: Some(kind) };
+        let spawned = process.spawn(plan, shadow.resume_file, Some(shadow));
+        spawned.map(|()| {
+            self.incoming = Some(process);
+            generation
+        })
+    }
+
+    /// Reaps the swap's new observer if it has exited: its exit status, described.
+    pub fn incoming_exit(&mut self) -> Option<String> {
+        let status = self.incoming.as_mut()?.reap()?;
+        self.incoming = None;
+        Some(describe(status))
+    }
+
+    /// The new observer has taken over: it becomes the observer, the old one is told to exit.
+    pub fn hand_over(&mut self) {
+        let Some(incoming) = self.incoming.take() else { return };
+        let observer = self.processes.iter_mut().find(|p| p.role == Role::Observer).expect("the stack has an observer");
+        let old = std::mem::replace(&mut observer.child, incoming.child);
+        (observer.generation, observer.kind, observer.state) = (incoming.generation, incoming.kind, State::Running);
+        self.retire(old);
+    }
+
+    /// The swap is abandoned: its new observer is told to exit.
+    pub fn abandon_swap(&mut self) {
+        if let Some(incoming) = self.incoming.take() {
+            self.retire(incoming.child);
+        }
+    }
+
+    fn retire(&mut self, child: Option<Child>) {
+        if let Some(child) = child {
+            // Not reaped yet, so its pid cannot have been reused.
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+            self.retiring.push((child, Instant::now()));
+        }
     }
 
     /// Stops everything, in order: SIGTERM to the simulator (it flushes and writes
     /// `run.json`), then to the others; SIGKILL to whatever is left after [`STOP_GRACE`].
     /// Pending restarts are cancelled. Returns once every child is reaped.
     pub fn stop(&mut self) {
+        self.abandon_swap();
         let start = Instant::now();
         for p in &mut self.processes {
             if let State::Restarting { after, .. } = p.state {
@@ -98,6 +181,10 @@ impl Children {
                 p.state = State::Down(child.wait().unwrap_or(ExitStatus::from_raw(libc::SIGKILL)));
                 p.child = None;
             }
+        }
+        for (mut child, _) in self.retiring.drain(..) {
+            let _ = child.kill();
+            let _ = child.wait();
         }
     }
 
@@ -115,8 +202,10 @@ impl Children {
         }
     }
 
+    /// The processes; a swap's new observer as role `observer-shadow`.
     pub fn status(&self) -> Vec<ProcessStatus> {
-        self.processes.iter().map(Process::status).collect()
+        let shadow = self.incoming.iter().map(|p| ProcessStatus { role: "observer-shadow".to_owned(), ..p.status() });
+        self.processes.iter().map(Process::status).chain(shadow).collect()
     }
 
     pub fn restarts(&self) -> u32 {
@@ -125,8 +214,8 @@ impl Children {
 }
 
 impl Process {
-    fn spawn(&mut self, plan: &Plan, resume_file: Option<&Path>) -> anyhow::Result<()> {
-        let child = command(plan, self.role, &self.spec, self.generation, resume_file)
+    fn spawn(&mut self, plan: &Plan, resume_file: Option<&Path>, shadow: Option<&Shadow>) -> anyhow::Result<()> {
+        let child = command(plan, self, resume_file, shadow)
             .spawn()
             .map_err(|e| anyhow::anyhow!("cannot start the {}: {e}", self.role.name()))?;
         self.child = Some(child);
@@ -147,7 +236,8 @@ impl Process {
         self.child.is_some() && self.reap().is_none()
     }
 
-    fn poll(&mut self, plan: &Plan, transport: &Transport, now: Instant, last_estimate: Option<&Estimate>) -> Option<Ending> {
+    /// `floor`: the highest observer generation given out so far.
+    fn poll(&mut self, plan: &Plan, transport: &Transport, now: Instant, last_estimate: Option<&Estimate>, floor: u32) -> Option<Ending> {
         match self.state {
             State::Running => self.reap().and_then(|status| self.exited(status, now)),
             State::Restarting { at, .. } if now >= at => {
@@ -155,15 +245,17 @@ impl Process {
                 transport.cleanup_dead_nodes();
                 self.restarts += 1;
                 self.recent.push_back(now);
-                self.generation += u32::from(self.role == Role::Observer);
+                if self.role == Role::Observer {
+                    self.generation = self.generation.max(floor) + 1;
+                }
                 let resume_file = match (self.role, last_estimate) {
-                    (Role::Observer, Some(e)) => match save_estimate(plan, e) {
+                    (Role::Observer, Some(e)) => match save_resume(plan, e, None) {
                         Ok(path) => Some(path),
                         Err(e) => return Some(Ending::Failed(format!("saving the observer's last estimate: {e}"))),
                     },
                     _ => None,
                 };
-                let spawned = self.spawn(plan, resume_file.as_deref());
+                let spawned = self.spawn(plan, resume_file.as_deref(), None);
                 spawned.err().map(|e| Ending::Failed(e.to_string()))
             }
             _ => None,
@@ -229,13 +321,15 @@ impl Process {
 }
 
 /// `<exe> node <role> --run R --scenario S --controller C --mode M [--duration D] [--cpu N]`,
-/// the role's own flags (a restarted observer: `--generation G --resume [--resume-file F]`), then the launch file's extra `args`; for the latency tool
-/// `<exe> latency --run R --out DIR [--cpu N]`.
-fn command(plan: &Plan, role: Role, spec: &ProcessSpec, generation: u32, resume_file: Option<&Path>) -> Command {
+/// the role's own flags (an observer: `--generation G [--kind K]`, a restarted one
+/// `--resume [--resume-file F]`, a swap's new one also `--shadow-cycles N`), then the launch
+/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]`.
+fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<&Shadow>) -> Command {
     // The supervisor's own binary, even if the file has been replaced (rebuilt) since it
     // started; `ps` shows its path.
     let mut cmd = Command::new("/proc/self/exe");
     cmd.arg0(&plan.exe);
+    let (role, spec) = (p.role, &p.spec);
     if role == Role::Latency {
         cmd.args(["latency", "--run", plan.run.as_str()]).arg("--out").arg(&plan.out);
         if let Some(cpu) = spec.cpu {
@@ -253,28 +347,46 @@ fn command(plan: &Plan, role: Role, spec: &ProcessSpec, generation: u32, resume_
         cmd.args(["--cpu", &cpu.to_string()]);
     }
     match role {
-        Role::Simulator => cmd.arg("--out").arg(&plan.out).args(["--subscribers", &plan.measurement_subscribers().to_string()]),
-        // A restarted observer (generation > 1) resumes from its predecessor's latest estimate
-        // when one is still to be had, and starts fresh otherwise (see `eddy node observer`).
-        Role::Observer if generation > 1 => {
-            cmd.args(["--generation", &generation.to_string(), "--resume"]);
-            match resume_file {
-                Some(path) => cmd.arg("--resume-file").arg(path),
-                None => &mut cmd,
+        Role::Simulator => {
+            cmd.arg("--out").arg(&plan.out).args(["--subscribers", &plan.measurement_subscribers().to_string()]);
+            for k in plan.swap_steps() {
+                cmd.args(["--swap-step", &k.to_string()]);
             }
         }
-        Role::Observer => cmd.args(["--generation", &generation.to_string()]),
-        Role::Mpc | Role::Latency => &mut cmd,
-    };
+        Role::Observer => observer_flags(&mut cmd, p, resume_file, shadow),
+        Role::Mpc | Role::Latency => {}
+    }
     cmd.args(&spec.args);
     detach(cmd)
 }
 
-/// Writes `e` where a restarted observer's `--resume-file` reads it: the run's registry
-/// directory, removed with the run.
-fn save_estimate(plan: &Plan, e: &Estimate) -> io::Result<PathBuf> {
+/// A restarted observer (generation > 1) resumes from its predecessor's latest estimate when
+/// one is still to be had, and starts fresh otherwise; a swap's new one runs in shadow first
+/// (see `eddy node observer`).
+fn observer_flags(cmd: &mut Command, p: &Process, resume_file: Option<&Path>, shadow: Option<&Shadow>) {
+    cmd.args(["--generation", &p.generation.to_string()]);
+    if let Some(kind) = p.kind {
+        cmd.args(["--kind", kind.as_str()]);
+    }
+    if p.generation > 1 {
+        cmd.arg("--resume");
+    }
+    if let Some(path) = resume_file {
+        cmd.arg("--resume-file").arg(path);
+    }
+    if let Some(s) = shadow {
+        cmd.args(["--shadow-cycles", &s.shadow_cycles.to_string()]);
+        if let Some(fault) = s.fault {
+            cmd.args(["--inject-fault", fault]);
+        }
+    }
+}
+
+/// Writes `e` (with the measurement of its cycle, `at`) where a restarted or swapped-in
+/// observer's `--resume-file` reads it: the run's registry directory, removed with the run.
+pub fn save_resume(plan: &Plan, e: &Estimate, at: Option<&Measurement>) -> io::Result<PathBuf> {
     let path = Path::new(super::registry::ROOT).join(plan.run.as_str()).join("resume-estimate.txt");
-    std::fs::write(&path, eddy_observer_node::estimate_text(e))?;
+    std::fs::write(&path, eddy_observer_node::resume_text(e, at))?;
     Ok(path)
 }
 

@@ -1,8 +1,9 @@
 //! The control socket: one JSON request per connection, one JSON reply, then the connection
-//! closes. `{"cmd":"status"}` gets the [`Status`] object, `{"cmd":"down"}` gets `{"ok":true}`;
-//! a failure is `{"error":"..."}`. A thread accepts the connections and hands each request to
-//! the supervisor's loop, which answers it between two polls, so a request that acts on the
-//! stack (a later `{"cmd":"swap-observer","kind":"leso"}`) is one more [`Request`] variant.
+//! closes. `{"cmd":"status"}` gets the [`Status`] object, `{"cmd":"down"}` gets `{"ok":true}`,
+//! `{"cmd":"swap-observer","kind":"leso"}` gets `{"ok":true,"swap":N}` (the swap is
+//! `swaps[N]` of the status from then on); a failure is `{"error":"..."}`. A thread accepts
+//! the connections and hands each request to the supervisor's loop, which answers it between
+//! two polls.
 
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
@@ -15,13 +16,21 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use super::registry;
+use super::swap::SwapRecord;
 
 /// What a client asks.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(tag = "cmd", rename_all = "kebab-case")]
 pub enum Request {
     Status,
     Down,
+    /// Swap the observer to `kind` (none, leso, fteso); `inject_fault` is passed to the new
+    /// observer's `--inject-fault` (testing).
+    SwapObserver {
+        kind: String,
+        #[serde(default)]
+        inject_fault: Option<String>,
+    },
 }
 
 /// The reply to `status`.
@@ -39,6 +48,9 @@ pub struct Status {
     pub cycles_max: u64,
     pub out: String,
     pub processes: Vec<ProcessStatus>,
+    /// The observer swaps so far, in the order they were asked for.
+    #[serde(default)]
+    pub swaps: Vec<SwapRecord>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

@@ -5,6 +5,7 @@
 
 use std::fmt::Display;
 
+use eddy_mission::swap::{SwapPlan, MAX_SHADOW_CYCLES};
 use eddy_mission::{ControllerKind, Scenario};
 use eddy_runtime::ClockMode;
 use serde::{Deserialize, Deserializer};
@@ -17,6 +18,8 @@ pub const DEFAULT: &str = include_str!("../../launch/default.toml");
 #[serde(deny_unknown_fields, default)]
 pub struct Launch {
     pub run: RunTable,
+    /// `[swap]`: scripted observer swaps and the shadow of every swap.
+    pub swap: SwapPlan,
     pub processes: Processes,
 }
 
@@ -138,6 +141,9 @@ impl Launch {
         if let Some(d) = run.duration_s.filter(|d| !(*d > 0.0 && *d <= 1e6)) {
             return Err(format!("run.duration_s = {d}: must be greater than 0 and at most 1e6 s"));
         }
+        if !(1..=MAX_SHADOW_CYCLES).contains(&self.swap.shadow_cycles) {
+            return Err(format!("swap.shadow_cycles = {}: must be 1 … {MAX_SHADOW_CYCLES}", self.swap.shadow_cycles));
+        }
         let p = &mut self.processes;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let roles = [(Role::Simulator, &mut p.simulator), (Role::Observer, &mut p.observer), (Role::Mpc, &mut p.mpc), (Role::Latency, &mut p.latency)];
@@ -235,6 +241,9 @@ mod tests {
             ("[processes.latency]\nrestart = \"on-failure\"\n", "processes.latency.restart"),
             ("[processes.mpc]\nenabled = false\n", "processes.mpc.enabled"),
             ("[run]\nscenario = \"gulf\"\n", "run.scenario"),
+            ("[swap]\nat = [\"10:kalman\"]\n", "in [swap]"),
+            ("[swap]\nat = [\"-1:leso\"]\n", "\"-1:leso\""),
+            ("[swap]\nshadow_cycles = 0\n", "swap.shadow_cycles = 0"),
         ] {
             let error = Launch::parse(text).unwrap_err();
             assert!(error.contains(named), "{text:?}: {error}");

@@ -7,6 +7,7 @@ pub mod children;
 pub mod control;
 pub mod launch;
 pub mod registry;
+pub mod swap;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use eddy_ipc::{remove_run_files, Inbox, RunName, StackServices, StackSettings, Transport};
+use eddy_mission::swap::SwapPlan;
 use eddy_mission::MissionConfig;
 use eddy_runtime::ClockMode;
 use eddy_shared_types::{Estimate, Measurement};
@@ -24,6 +26,7 @@ use serde_json::{json, Value};
 use children::Children;
 use control::{Call, Request, Status};
 use launch::{Launch, Role};
+use swap::{Swaps, Watch};
 
 /// How often the supervisor reaps, counts cycles and answers requests.
 const POLL: Duration = Duration::from_millis(5);
@@ -41,6 +44,8 @@ pub struct Plan {
     pub mode: ClockMode,
     pub duration: Option<f64>,
     pub out: PathBuf,
+    /// Scripted observer swaps, and the shadow cycles of every swap.
+    pub swaps: SwapPlan,
 }
 
 impl Plan {
@@ -48,6 +53,13 @@ impl Plan {
     /// observer, the MPC, this supervisor (it counts the cycles) and the latency tool.
     pub fn measurement_subscribers(&self) -> usize {
         3 + usize::from(self.launch.spec(Role::Latency).enabled)
+    }
+
+    /// The first cycles of the scripted swaps, where a lockstep simulator waits for the new
+    /// observer; none in realtime (the clock does not wait).
+    pub fn swap_steps(&self) -> Vec<u64> {
+        let lockstep = self.mode == ClockMode::Lockstep;
+        self.swaps.steps(self.mission.plant.ts).into_iter().filter(|_| lockstep).map(|(k, _)| k).collect()
     }
 }
 
@@ -86,12 +98,12 @@ pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
         services: transport.create_services(&settings)?,
         measurements: transport.inbox(&settings)?,
         estimates: transport.inbox(&settings)?,
-        last_estimate: None,
+        watch: Watch::default(),
+        swaps: Swaps::new(plan),
         transport,
         calls: control::serve(entry.listener.try_clone()?),
         children: Children::default(),
         started: Instant::now(),
-        cycle: None,
     };
     let ending = match supervisor.children.start(plan) {
         Ok(()) => supervisor.supervise(&shutdown),
@@ -108,15 +120,14 @@ struct Supervisor<'a> {
     /// Kept for the whole run: a service vanishes with its last handle.
     services: StackServices,
     measurements: Inbox<Measurement>,
-    /// The observers' estimates, watched for the newest one: a restarted observer resumes
-    /// from it (its dead predecessor publishes nothing more).
+    /// The observers' estimates, watched for the newest one in charge (a restarted observer
+    /// resumes from it: its dead predecessor publishes nothing more) and for a swap's progress.
     estimates: Inbox<Estimate>,
-    last_estimate: Option<Estimate>,
+    watch: Watch,
+    swaps: Swaps,
     calls: Receiver<Call>,
     children: Children,
     started: Instant,
-    /// The newest measurement's cycle index.
-    cycle: Option<u64>,
 }
 
 impl Supervisor<'_> {
@@ -125,35 +136,38 @@ impl Supervisor<'_> {
             if shutdown.load(Ordering::Relaxed) {
                 return Ending::Stopped("by a signal");
             }
-            let last = &mut self.last_estimate;
-            if let Err(e) = self.estimates.drain(|e| {
-                if last.is_none_or(|l| e.header.seq >= l.header.seq) {
-                    *last = Some(*e);
-                }
-            }) {
-                return Ending::Failed(format!("watching the estimates: {e}"));
-            }
-            if let Some(ending) = self.children.poll(self.plan, &self.transport, self.last_estimate.as_ref()) {
-                return ending;
-            }
-            let cycle = &mut self.cycle;
-            if let Err(e) = self.measurements.drain(|m| *cycle = (*cycle).max(Some(m.header.seq))) {
+            let watch = &mut self.watch;
+            if let Err(e) = self.measurements.drain(|m| watch.measurement(m)) {
                 return Ending::Failed(format!("counting cycles: {e}"));
             }
+            if let Err(e) = self.estimates.drain(|e| watch.estimate(e)) {
+                return Ending::Failed(format!("watching the estimates: {e}"));
+            }
+            if let Some(ending) = self.children.poll(self.plan, &self.transport, self.watch.last.as_ref()) {
+                return ending;
+            }
+            self.swaps.poll(self.plan, &mut self.children, &self.watch);
             let calls: Vec<Call> = self.calls.try_iter().collect();
             for (request, reply) in calls {
                 // A client that gave up waiting is no concern of the run.
-                match request {
-                    Request::Status => {
-                        let _ = reply.send(self.status());
-                    }
+                let _ = reply.send(match request {
+                    Request::Status => self.status(),
                     Request::Down => {
                         let _ = reply.send(json!({ "ok": true }));
                         return Ending::Stopped("by eddy down");
                     }
-                }
+                    Request::SwapObserver { kind, inject_fault } => self.request_swap(&kind, inject_fault),
+                });
             }
             std::thread::sleep(POLL);
+        }
+    }
+
+    /// Queues a swap to `kind`: the reply names it (`swap`: its index in the status' `swaps`).
+    fn request_swap(&mut self, kind: &str, fault: Option<String>) -> Value {
+        match kind.parse() {
+            Ok(kind) => json!({ "ok": true, "swap": self.swaps.request(kind, fault) }),
+            Err(e) => json!({ "error": format!("{e}") }),
         }
     }
 
@@ -166,10 +180,11 @@ impl Supervisor<'_> {
             controller: plan.mission.controller.to_string(),
             mode: plan.mode.name().to_owned(),
             elapsed_s: self.started.elapsed().as_secs_f64(),
-            cycle: self.cycle,
+            cycle: self.watch.cycle,
             cycles_max: plan.mission.max_steps(),
             out: plan.out.display().to_string(),
             processes: self.children.status(),
+            swaps: self.swaps.records().to_vec(),
         };
         serde_json::to_value(status).unwrap_or_else(|e| json!({ "error": e.to_string() }))
     }

@@ -10,13 +10,16 @@ pub struct ObserverStage {
     observer: Observer,
     generation: u32,
     last: Option<Estimate>,
+    /// In a swap: the cycle this generation takes over at; its estimates of earlier cycles are
+    /// flagged [`Estimate::SHADOW`]. 0 for an observer in charge from the start.
+    takeover: u64,
 }
 
 impl ObserverStage {
     /// A fresh observer of `config.kind`, publishing as `generation`.
     pub fn new(config: ObserverConfig, generation: u32) -> Result<Self, ObserverError> {
         let observer = Observer::new(config, NominalModel::default())?;
-        Ok(Self { observer, generation, last: None })
+        Ok(Self { observer, generation, last: None, takeover: 0 })
     }
 
     /// An observer of `config.kind` that takes over from `previous` (another observer's latest
@@ -29,11 +32,48 @@ impl ObserverStage {
         };
         let filter = Vector6::from(previous.d_hat_filter);
         let observer = Observer::resume(config, NominalModel::default(), state, filter, &input(at))?;
-        Ok(Self { observer, generation, last: Some(*previous) })
+        Ok(Self { observer, generation, last: Some(*previous), takeover: 0 })
+    }
+
+    /// The make-before-break swap: an observer that resumes from `previous` at `at` as
+    /// [`ObserverStage::resume`] does, runs in shadow for `shadow_cycles` cycles (its
+    /// estimates flagged [`Estimate::SHADOW`]), and is in charge from cycle
+    /// `at.seq + 1 + shadow_cycles` on, after [`ObserverStage::realign`].
+    pub fn shadow(config: ObserverConfig, generation: u32, previous: &Estimate, at: &Measurement, shadow_cycles: u64) -> Result<Self, ObserverError> {
+        let stage = Self::resume(config, generation, previous, at)?;
+        Ok(Self { takeover: at.header.seq + 1 + shadow_cycles, ..stage })
+    }
+
+    /// Re-aligns a shadow, at the cycle it takes over, with the observer in charge: it
+    /// continues from that observer's estimate `previous` of the cycle before, at its
+    /// measurement `at`, so d̂ goes on from where the MPC's last one was (the shadow cycles
+    /// proved that this observer runs; its own state may have drifted from the other's).
+    pub fn realign(&mut self, previous: &Estimate, at: &Measurement) -> Result<(), ObserverError> {
+        let stage = Self::resume(self.observer.config().clone(), self.generation, previous, at)?;
+        *self = Self { takeover: self.takeover, ..stage };
+        Ok(())
+    }
+
+    /// The cycle this observer takes over at; none for one in charge from its start.
+    pub fn takeover(&self) -> Option<u64> {
+        (self.takeover > 0).then_some(self.takeover)
+    }
+
+    /// The shadow's announcement, published once before its first estimate: the state it
+    /// resumed from, under its generation, with `header.seq` the cycle it takes over at.
+    pub fn announcement(&self) -> Option<Estimate> {
+        let previous = self.last.filter(|_| self.takeover > 0)?;
+        let header = Header { seq: self.takeover, generation: self.generation, ..previous.header };
+        let kind = kind_code(self.observer.config().kind);
+        Some(Estimate { header, kind, flags: Estimate::SHADOW | Estimate::TAKEOVER, ..previous })
     }
 
     pub fn generation(&self) -> u32 {
         self.generation
+    }
+
+    pub fn kind(&self) -> ObserverKind {
+        self.observer.config().kind
     }
 
     pub fn rejected(&self) -> u64 {
@@ -45,11 +85,12 @@ impl ObserverStage {
     /// rejection is counted in `rejected_inputs`.
     pub fn process(&mut self, m: &Measurement) -> Estimate {
         let header = Header { seq: m.header.seq, sim_time_s: m.header.sim_time_s, stamps: m.header.stamps, generation: self.generation, ..Header::default() };
+        let flags = if m.header.seq < self.takeover { Estimate::SHADOW } else { 0 };
         let estimate = match self.observer.update(&input(m)) {
             Ok(out) => Estimate {
                 header,
                 kind: kind_code(self.observer.config().kind),
-                flags: 0,
+                flags,
                 z1: out.state.z1.into(),
                 z2: out.state.z2.into(),
                 z3: out.state.z3.into(),
@@ -57,7 +98,7 @@ impl ObserverStage {
                 d_hat_filter: out.d_hat_filter.into(),
                 rejected_inputs: self.observer.rejected(),
             },
-            Err(_) => Estimate { header, rejected_inputs: self.observer.rejected(), ..self.last.unwrap_or_else(|| passthrough(m, self.observer.config().kind)) },
+            Err(_) => Estimate { header, flags, rejected_inputs: self.observer.rejected(), ..self.last.unwrap_or_else(|| passthrough(m, self.observer.config().kind)) },
         };
         self.last = Some(estimate);
         estimate
