@@ -20,7 +20,7 @@ fn assert_codes(args: &[&str], codes: &[&str]) {
 
 #[test]
 fn the_cli_verbs_list_their_exit_codes() {
-    for verb in [&[][..], &["up"], &["status"], &["down"], &["latency"], &["mission"], &["maneuver"], &["compare"]] {
+    for verb in [&[][..], &["up"], &["status"], &["down"], &["swap-observer"], &["latency"], &["mission"], &["maneuver"], &["compare"]] {
         assert_codes(verb, &["0", "1", "2", "3", "4", "5"]);
     }
 }

@@ -208,3 +208,51 @@ impl Observers {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn measurement(k: u64) -> Measurement {
+        let t = k as f64 * 0.05;
+        let mut m = Measurement { eta: [2.0 * t, 0.3 * t, 30.0, 0.01, 0.0, 0.2 + 0.01 * t], nu: [2.0, 0.1, 0.0, 0.0, 0.0, 0.01], actuators: [20.0, 0.01, -0.02], ..Measurement::default() };
+        m.header.seq = k;
+        m.header.sim_time_s = t;
+        m
+    }
+
+    #[test]
+    fn swaps_parse_and_are_checked() {
+        assert_eq!("30:leso".parse(), Ok(SwapAt { at_s: 30.0, kind: ObserverKind::Leso }));
+        for bad in ["30", "x:leso", "0:leso", "30:kalman"] {
+            assert!(bad.parse::<SwapAt>().is_err(), "{bad}");
+        }
+        let plan = |at: &[&str]| SwapPlan { at: at.iter().map(|s| s.parse().unwrap()).collect(), ..SwapPlan::default() };
+        assert_eq!(plan(&["10:leso", "20:none"]).steps(0.05), [(200, ObserverKind::Leso), (400, ObserverKind::None)]);
+        assert!(plan(&["10:leso", "11:none"]).check(0.05).unwrap_err().contains("too close"));
+        assert!(SwapPlan { shadow_cycles: 0, ..SwapPlan::default() }.check(0.05).is_err());
+    }
+
+    #[test]
+    fn a_swap_to_the_same_observer_continues_it_exactly() {
+        let config = ObserverConfig::default();
+        let mut plain = ObserverStage::new(config.clone(), 1).unwrap();
+        let mut swapped = Observers::new(config.clone(), ObserverStage::new(config.clone(), 1).unwrap());
+        swapped.schedule(&SwapPlan { at: vec!["1:fteso".parse().unwrap()], shadow_cycles: 5 }, 0.05);
+        for k in 0..60 {
+            let (a, b) = (plain.process(&measurement(k)), swapped.process(&measurement(k)));
+            assert_eq!(b.header.generation, if k < 25 { 1 } else { 2 }, "cycle {k}");
+            assert_eq!((a.z1, a.z2, a.z3, a.d_hat), (b.z1, b.z2, b.z3, b.d_hat), "cycle {k}");
+            assert!(b.in_charge());
+        }
+        assert_eq!(swapped.events(), [SwapEvent::TookOver { seq: 25, generation: 2, kind: ObserverKind::Fteso }]);
+    }
+
+    #[test]
+    fn a_shadow_that_is_not_finite_is_at_fault() {
+        let mut e = Estimate::default();
+        assert_eq!(shadow_fault(&e), None);
+        e.z3[2] = f64::NAN;
+        assert!(shadow_fault(&e).is_some_and(|why| why.contains("z3")));
+    }
+}
