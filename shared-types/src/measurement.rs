@@ -106,8 +106,8 @@ mod tests {
     fn physical_bounds_are_enforced() {
         type Corrupt = fn(&mut Measurement);
         let cases: [(Corrupt, &str, usize); 5] = [
-            (|m| m.eta[2] = -150.0, "eta", 2),
-            (|m| m.eta[3] = 3.2, "eta", 3),
+            (|m| m.eta[2] = -2e6, "eta", 2),
+            (|m| m.eta[3] = 2e6, "eta", 3),
             (|m| m.nu[0] = 25.0, "nu", 0),
             (|m| m.actuators[0] = -1.0, "actuators", 0),
             (|m| m.actuators[2] = 0.35, "actuators", 2),
@@ -120,6 +120,20 @@ mod tests {
                 "{name}[{idx}] accepted: {m:?}"
             );
         }
+    }
+
+    #[test]
+    fn continuous_angles_and_flights_above_the_surface_pass() {
+        // The plant never wraps its angles: a vehicle that rolled over, or turned many
+        // times, is still a valid measurement.
+        for (i, angle) in [(3, 3.5), (3, -22.6), (4, -3.3), (5, 723.0), (5, -1e5)] {
+            let mut m = good();
+            m.eta[i] = angle;
+            assert_eq!(m.validate(), Ok(()), "eta[{i}] = {angle}");
+        }
+        // Nor has it a free surface: a buoyant vehicle rises above it.
+        let m = Measurement { eta: [0.0, 0.0, -1352.0, 0.0, 0.0, 0.0], ..good() };
+        assert_eq!(m.validate(), Ok(()));
     }
 
     #[test]

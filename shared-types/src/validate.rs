@@ -6,8 +6,6 @@
 //! data (NaN, Inf, a pose on the far side of the planet) before it reaches a
 //! controller or an actuator.
 
-use core::f64::consts::PI;
-
 /// Why a sample was rejected.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum SampleError {
@@ -84,15 +82,23 @@ pub const FIN_MAX_RAD: f64 = 20.0_f64.to_radians();
 pub const SIM_TIME_S: Bounds = Bounds { min: 0.0, max: 1e9 };
 /// North and east position x, y: within 1000 km of the origin, m.
 pub const POSITION_XY_M: Bounds = Bounds::symmetric(1e6);
-/// Depth z (NED, positive down): 100 m above to 6000 m below the surface, m.
-pub const DEPTH_M: Bounds = Bounds {
-    min: -100.0,
-    max: 6000.0,
-};
-/// Roll phi and pitch theta, rad.
-pub const ROLL_PITCH_RAD: Bounds = Bounds::symmetric(PI);
-/// Yaw psi, rad. Unwrapped yaw is allowed, hence far beyond pi.
-pub const YAW_RAD: Bounds = Bounds::symmetric(1e4);
+/// Depth z (NED, positive down), m: bounded like the horizontal position. The plant has no
+/// free surface, so a positively buoyant vehicle (the failsafe's thrust off, or a controller
+/// that lost its depth) rises above z = 0 without limit: in 600 s of current120 with
+/// leso-mpc it reached z = -1352 m, and a bound of 100 m above the surface rejected those
+/// measurements and stalled the stack.
+pub const DEPTH_M: Bounds = Bounds::symmetric(1e6);
+/// Roll phi, pitch theta and yaw psi, rad.
+///
+/// The plant integrates its Euler angles continuously (never wrapped), so a vehicle that
+/// rolls or turns through whole turns reports |phi| or |psi| beyond pi, and the observer's
+/// `z1` follows them: a +-pi bound rejected real cycles. The angles are unbounded in
+/// principle; 1e6 rad is the longest mission allowed (1e6 s) turning at 1 rad/s all the
+/// way (the REMUS 100 turns at a few tenths of that), so the bound only catches corrupt or
+/// diverged values, and f64 still resolves such an angle to 1e-10 rad. Measured over 600 s of
+/// the nine missions (3 scenarios x 3 controllers): |phi| up to 22.6 rad (vortex, fteso-mpc),
+/// |psi| up to 723 rad (current120, leso-mpc).
+pub const ANGLE_RAD: Bounds = Bounds::symmetric(1e6);
 /// Body-frame linear velocities u, v, w, m/s.
 pub const LINEAR_SPEED_MPS: Bounds = Bounds::symmetric(20.0);
 /// Body-frame angular rates p, q, r, rad/s.
@@ -120,9 +126,9 @@ pub const POSE_BOUNDS: [Bounds; 6] = [
     POSITION_XY_M,
     POSITION_XY_M,
     DEPTH_M,
-    ROLL_PITCH_RAD,
-    ROLL_PITCH_RAD,
-    YAW_RAD,
+    ANGLE_RAD,
+    ANGLE_RAD,
+    ANGLE_RAD,
 ];
 /// Body velocity nu = (u, v, w, p, q, r).
 pub const BODY_VELOCITY_BOUNDS: [Bounds; 6] = [
