@@ -1,26 +1,49 @@
-//! Issue 7, item 3, for the simulator's input (commands) and the observer's (measurements).
-//!
-//! Commands: 10 000 random and malformed commands published
+//! Issue 7, item 3: 10 000 random and malformed samples into each service's inputs, published
 //! through eddy-ipc into a running stack (`eddy up`, lockstep, paced by the mpc's
-//! `--inject-delay-ms`), beside the real MPC: NaN and Inf values, values out of range, a
-//! foreign layout_version, an unknown status or flag, random bits in the fields, old and
-//! far-future sequence numbers. Nothing crashes, the run goes on and is stopped normally, and
-//! every bad command is counted in run.json (rejected: invalid; stale: another cycle's).
+//! `--inject-delay-ms`) beside the real traffic:
 //!
-//! Measurements: 10 000 of the same kinds, all of a cycle long past (so the MPC, which drops
-//! old cycles, is not disturbed), beside the simulator's: the observer counts every one in
-//! the `rejected_inputs` of the estimates it goes on publishing.
+//! - the simulator's commands: counted in run.json (`rejected_commands`: invalid,
+//!   `stale_commands`: another cycle's);
+//! - the observer's and the MPC's measurements: the observer counts every one in the
+//!   `rejected_inputs` of the estimates it goes on publishing, the MPC prints its counts at
+//!   its exit (`mpc: refused inputs: ...`);
+//! - the MPC's estimates: counted by the MPC likewise.
+//!
+//! Each bad sample is invalid in one way (NaN, Inf, out of range, a foreign layout_version, an
+//! unknown status, kind or flag, random bits in the fields, a NaN among them) and of the
+//! *next* cycle, the one the services are about to process, or valid but of a cycle long past
+//! (an estimate also: of an older observer generation). The counts must be exactly those
+//! sent, per kind. Nothing crashes or restarts, and nothing the stack flies changes: no
+//! failsafe or fallback cycle, and its timeseries.csv is, row for row, that of `eddy mission`
+//! with the same arguments (lockstep flies exactly what the in-process mission flies).
 
 use std::fs;
-use std::time::Duration;
+use std::io::Read;
+use std::process::{Child, Command as Process, Stdio};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
-use eddy_ipc::{StackSettings, Transport};
-use eddy_shared_types::{Command, Cycle, Estimate, Measurement, LAYOUT_VERSION};
-use eddy_tests::{child_pids, paced_launch, wait_gone, Run};
+use eddy_ipc::{Outbox, Payload, StackSettings, Transport};
+use eddy_shared_types::{Command, Cycle, Estimate, Measurement, ObserverKind, LAYOUT_VERSION};
+use eddy_tests::{child_pids, eddy, paced_launch, wait_gone, Run};
 use serde_json::Value;
 
 const SAMPLES: u64 = 10_000;
-const PER_CYCLE: u64 = 3;
+/// Kinds 0 … 6 of every 8 samples are invalid, kind 7 valid but old.
+const INVALID: u64 = SAMPLES / 8 * 7;
+const OLD: u64 = SAMPLES - INVALID;
+/// Bad samples each of the test's publishers sends after each cycle's record. A subscriber
+/// buffers 4 samples per publisher (the oldest overwritten beyond that) and every service
+/// drains all its inputs at least once per cycle, after the cycle's record that released the
+/// previous batch; so at most two batches of a publisher wait in a buffer, and with 2 each
+/// none is lost before it is screened.
+const PER_CYCLE: u64 = 2;
+/// The test's publishers on the service: beside the stack's own one, as many as the services
+/// allow (`StackSettings::max_publishers`, 3), so that the fuzzing takes fewer cycles.
+const PUBLISHERS: usize = 2;
+const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "400"];
+/// How long the whole fuzzing may take before the test gives up (a lost sample stalls a count).
+const PATIENCE: Duration = Duration::from_secs(240);
 
 /// xorshift64*: reproducible random bits without a dependency.
 struct Bits(u64);
@@ -36,149 +59,263 @@ impl Bits {
     fn below(&mut self, n: u64) -> usize {
         (self.next() % n) as usize
     }
+
+    fn sign(&mut self) -> f64 {
+        if self.next() % 2 == 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
+    /// Random bits as an f64: anything, NaN and Inf included.
+    fn any(&mut self) -> f64 {
+        f64::from_bits(self.next())
+    }
 }
 
-/// Bad command number `i`: each is invalid in at least one way, or of a cycle long past.
-fn bad_command(i: u64, bits: &mut Bits) -> Command {
+/// The stack under test, its stderr collected (and passed on) by a thread.
+struct Stack {
+    run: Run,
+    up: Child,
+    stderr: JoinHandle<String>,
+    children: Vec<i32>,
+}
+
+impl Stack {
+    fn start() -> Self {
+        let run = Run::new();
+        let launch = run.launch_file("paced.toml", &paced_launch(1));
+        let mut up = run.up(&["--launch", launch.to_str().expect("UTF-8 path")]).args(MISSION).stdin(Stdio::null()).stderr(Stdio::piped()).spawn().expect("starting eddy up");
+        let mut pipe = up.stderr.take().expect("stderr");
+        let stderr = std::thread::spawn(move || {
+            let mut text = String::new();
+            let _ = pipe.read_to_string(&mut text);
+            eprint!("{text}");
+            text
+        });
+        let children = child_pids(&run.wait_for_cycle(10, Duration::from_secs(60)));
+        Self { run, up, stderr, children }
+    }
+
+    /// Publishes `SAMPLES` samples made by `make(i, next cycle, bits)`, `PER_CYCLE` from each
+    /// publisher after each cycle record; `watch` is called between batches, and after the
+    /// last as long as it returns true.
+    fn fuzz<T: Payload>(&self, make: impl Fn(u64, u64, &mut Bits) -> T, mut watch: impl FnMut() -> bool) {
+        let transport = Transport::new(&self.run.name).expect("joining the run");
+        let settings = StackSettings::default();
+        let mut outs: Vec<Outbox<T>> = (0..PUBLISHERS).map(|_| transport.outbox(&settings).expect("a publisher")).collect();
+        let mut cycles = transport.inbox::<Cycle>(&settings).expect("a cycle subscriber");
+        let mut bits = Bits(0x9e37_79b9_7f4a_7c15);
+        let until = Instant::now() + PATIENCE;
+        let mut latest = 0;
+        let mut i = 0;
+        while i < SAMPLES {
+            assert!(Instant::now() < until, "{i} of {SAMPLES} bad samples sent within {PATIENCE:?}");
+            let mut recorded = 0;
+            cycles
+                .drain(|c| {
+                    recorded += 1;
+                    latest = latest.max(c.header.seq);
+                })
+                .expect("cycle records");
+            watch();
+            if recorded == 0 {
+                std::thread::sleep(Duration::from_micros(200));
+                continue;
+            }
+            for out in outs.iter_mut() {
+                out.update_connections().expect("connections");
+                for _ in 0..PER_CYCLE.min(SAMPLES - i) {
+                    out.send(|s| *s = make(i, latest + 1, &mut bits)).expect("sending");
+                    i += 1;
+                }
+            }
+        }
+        while watch() {
+            assert!(Instant::now() < until, "the counts did not reach what was sent within {PATIENCE:?}");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Stops the run with `eddy down` after checking that no process died or was restarted;
+    /// returns run.json, timeseries.csv and everything eddy up and its children wrote to stderr.
+    fn stop(mut self) -> (Value, String, String) {
+        std::thread::sleep(Duration::from_millis(200));
+        let after = self.run.status().expect("the run still answers");
+        assert_eq!(child_pids(&after), self.children, "a process died or was restarted: {after}");
+        let down = self.run.eddy("down", &[]);
+        assert!(down.status.success(), "{}", String::from_utf8_lossy(&down.stderr));
+        assert!(self.up.wait().expect("waiting for eddy up").success());
+        wait_gone(&self.children, Duration::from_secs(5)).expect("children still alive");
+        let stderr = self.stderr.join().expect("the stderr thread");
+        let out = self.run.out();
+        let file: Value = serde_json::from_str(&fs::read_to_string(out.join("run.json")).expect("run.json")).expect("JSON");
+        let rows = fs::read_to_string(out.join("timeseries.csv")).expect("timeseries.csv");
+        assert_eq!((file["failsafe_cycles"].as_u64(), file["fallback_cycles"].as_u64()), (Some(0), Some(0)), "the stack was disturbed: {file}");
+        assert_undisturbed(&self.run, &rows);
+        assert!(self.run.files().is_empty(), "left behind {:?}", self.run.files());
+        (file, rows, stderr)
+    }
+}
+
+/// The stack flew what `eddy mission` flies: its rows are the mission's first rows.
+fn assert_undisturbed(run: &Run, rows: &str) {
+    let mission = run.dir.join("mission");
+    let status = Process::new(eddy()).args(["mission", "--quiet", "--out"]).arg(&mission).args(MISSION).status().expect("running eddy mission");
+    assert!(status.success(), "eddy mission: {status}");
+    let theirs = fs::read_to_string(mission.join("timeseries.csv")).expect("the mission's timeseries.csv");
+    let n = rows.lines().count();
+    assert!(n > (SAMPLES / PER_CYCLE) as usize / PUBLISHERS, "only {n} rows");
+    let differs = rows.lines().zip(theirs.lines()).position(|(a, b)| a != b);
+    assert!(differs.is_none() && theirs.lines().count() >= n, "the fuzzed stack's row {differs:?} differs from eddy mission's (of {n} rows)");
+}
+
+/// The MPC's counts as it printed them at its exit, `[invalid, old]` for measurements and
+/// estimates; zero without the line (it prints it only when it refused anything). The line is
+/// one write, but may follow a piece of another process's exit message.
+fn mpc_refused(stderr: &str) -> ([u64; 2], [u64; 2]) {
+    const PREFIX: &str = "mpc: refused inputs: measurements ";
+    let Some(line) = stderr.lines().find_map(|l| l.find(PREFIX).map(|at| &l[at + PREFIX.len()..])) else { return ([0; 2], [0; 2]) };
+    let n: Vec<u64> = line.split(|c: char| !c.is_ascii_digit()).filter(|w| !w.is_empty()).map(|w| w.parse().expect("a count")).collect();
+    assert_eq!(n.len(), 4, "mpc: refused inputs: measurements {line}");
+    ([n[0], n[1]], [n[2], n[3]])
+}
+
+/// Bad command number `i`: each is invalid in at least one way, or of another cycle.
+fn bad_command(i: u64, next: u64, bits: &mut Bits) -> Command {
     let mut c = Command { u_c: [100.0, 0.0, 0.0], ..Command::default() };
-    c.header.seq = 1; // cycle 1 is long past when the fuzzing starts
+    c.header.seq = next;
+    c.header.sim_time_s = 0.05 * next as f64;
     match i % 8 {
         0 => c.u_c[bits.below(3)] = f64::NAN,
         1 => c.q_v[bits.below(6)] = f64::INFINITY,
-        2 => c.u_c[bits.below(3)] = if bits.next() % 2 == 0 { 1e9 } else { -1e9 },
+        2 => c.u_c[bits.below(3)] = bits.sign() * 1e9,
         3 => c.header.layout_version = LAYOUT_VERSION.wrapping_add(1 + (bits.next() % 1000) as u32),
         4 => c.status = 1000 + (bits.next() % 1000) as u32,
-        5 => c.flags = 1 << (1 + bits.below(31)),
+        5 => c.flags = 1 << (8 + bits.below(24)),
         6 => {
             // Random bits in every value field, and a NaN so that it is surely invalid.
             for v in c.u_c.iter_mut().chain(c.q_v.iter_mut()).chain(c.r_weight.iter_mut()).chain(c.d_hat_used.iter_mut()) {
-                *v = f64::from_bits(bits.next());
+                *v = bits.any();
             }
             c.d_hat_used[bits.below(6)] = f64::NAN;
-            c.header.sim_time_s = f64::from_bits(bits.next());
+            c.header.sim_time_s = bits.any();
         }
-        _ => c.header.seq = if bits.next() % 2 == 0 { 0 } else { u64::MAX - bits.next() % 1000 }, // old, or far ahead
+        // Valid, but of a cycle long past, or far ahead.
+        _ => c.header.seq = if bits.next() % 2 == 0 { 1 } else { u64::MAX - bits.next() % 1000 },
     }
     c
 }
 
 #[test]
-fn ten_thousand_bad_commands_are_counted_and_crash_nothing() {
-    let run = Run::new();
-    let launch = run.launch_file("paced.toml", &paced_launch(3));
-    let launch = launch.to_str().expect("UTF-8 path");
-    let mut up = run.spawn_up(&["--launch", launch, "--scenario", "current30", "--duration", "1000"]);
-    let status = run.wait_for_cycle(10, Duration::from_secs(60));
-    let children = child_pids(&status);
-    let transport = Transport::new(&run.name).expect("joining the run");
-    let settings = StackSettings::default();
-    let mut commands = transport.outbox::<Command>(&settings).expect("a command publisher");
-    let mut cycles = transport.inbox::<Cycle>(&settings).expect("a cycle subscriber");
-    let mut bits = Bits(0x9e37_79b9_7f4a_7c15);
-    // The simulator buffers 4 samples per publisher and overwrites the oldest beyond that
-    // (safe overflow), so that a sample is not lost in the transport before it is screened,
-    // PER_CYCLE of them go out after each cycle's record, while the simulator waits for
-    // the MPC's next command (3 ms away) and drains them.
-    let mut i = 0;
-    while i < SAMPLES {
-        let mut recorded = 0;
-        cycles.drain(|_| recorded += 1).expect("cycle records");
-        if recorded == 0 {
-            std::thread::sleep(Duration::from_micros(200));
-            continue;
-        }
-        commands.update_connections().expect("connections");
-        for _ in 0..PER_CYCLE.min(SAMPLES - i) {
-            commands.send(|out| *out = bad_command(i, &mut bits)).expect("sending");
-            i += 1;
-        }
-    }
-    std::thread::sleep(Duration::from_millis(300));
-    drop((commands, cycles, transport));
-    let after = run.status().expect("the run still answers");
-    assert_eq!(child_pids(&after), children, "a process died or was restarted: {after}");
-    let cycle = after["cycle"].as_u64().expect("cycle");
-    let down = run.eddy("down", &[]);
-    assert!(down.status.success(), "{}", String::from_utf8_lossy(&down.stderr));
-    assert!(up.wait().expect("waiting for eddy up").success());
-    wait_gone(&children, Duration::from_secs(5)).expect("children still alive");
-    let file: Value = serde_json::from_str(&fs::read_to_string(run.out().join("run.json")).expect("run.json")).expect("JSON");
+fn ten_thousand_bad_commands_are_counted_and_change_nothing() {
+    let stack = Stack::start();
+    stack.fuzz(bad_command, || false);
+    let (file, _, _) = stack.stop();
     let rejected = file["rejected_commands"].as_u64().expect("rejected_commands");
     let stale = file["stale_commands"].as_u64().expect("stale_commands");
-    eprintln!("{SAMPLES} bad commands sent over {cycle} cycles: {rejected} rejected, {stale} stale");
-    assert!(rejected + stale >= SAMPLES, "{SAMPLES} bad commands, {rejected} rejected + {stale} stale counted");
-    // Kinds 0 … 6 of every 8 are invalid, kind 7 valid but of another cycle; the MPC's own
-    // late commands may add to the stale count.
-    assert_eq!(rejected, SAMPLES / 8 * 7, "rejected");
-    assert!(run.files().is_empty(), "left behind {:?}", run.files());
+    eprintln!("{SAMPLES} bad commands: {rejected} rejected, {stale} stale");
+    assert_eq!((rejected, stale), (INVALID, OLD), "rejected and stale commands");
 }
 
-/// Bad measurement number `i`, of cycle 0 or 1.
-fn bad_measurement(i: u64, bits: &mut Bits) -> Measurement {
+/// Bad measurement number `i`.
+fn bad_measurement(i: u64, next: u64, bits: &mut Bits) -> Measurement {
     let mut m = Measurement { eta: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0], nu: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0], ..Measurement::default() };
-    m.header.seq = i % 2;
-    m.header.sim_time_s = 0.05 * m.header.seq as f64;
+    m.header.seq = next;
+    m.header.sim_time_s = 0.05 * next as f64;
     match i % 8 {
         0 => m.eta[bits.below(6)] = f64::NAN,
-        1 => m.nu[bits.below(6)] = f64::NEG_INFINITY,
-        2 => m.eta[3 + bits.below(2)] = 10.0, // roll or pitch beyond π
+        1 => m.nu[bits.below(6)] = bits.sign() * f64::INFINITY,
+        2 => m.eta[3 + bits.below(3)] = bits.sign() * 1e7, // an angle beyond any continuous turn
         3 => m.header.layout_version = LAYOUT_VERSION.wrapping_add(1 + (bits.next() % 1000) as u32),
-        4 => m.flags = 1 << (1 + bits.below(31)),
+        4 => m.flags = 1 << (8 + bits.below(24)),
         5 => {
             for v in m.eta.iter_mut().chain(m.nu.iter_mut()).chain(m.actuators.iter_mut()) {
-                *v = f64::from_bits(bits.next());
+                *v = bits.any();
             }
             m.nu[bits.below(6)] = f64::NAN;
         }
-        _ => {} // valid, but of a cycle long past
+        6 => match bits.below(4) {
+            0 => m.eta[2] = bits.sign() * 2e6,         // 2000 km deep, or high
+            1 => m.nu[bits.below(3)] = 30.0,           // faster than 20 m/s
+            2 => m.actuators[0] = -5.0,                // negative thrust
+            _ => m.actuators[1 + bits.below(2)] = 0.5, // a fin beyond 20°
+        },
+        _ => {
+            // Valid, of a cycle long past, with angles beyond ±π as a vehicle that rolled
+            // over and turned a few times has them (the plant's angles are continuous).
+            m.header.seq = i % 2;
+            m.header.sim_time_s = 0.05 * m.header.seq as f64;
+            m.eta[3] = bits.sign() * 4.0;
+            m.eta[5] = bits.sign() * 20.0;
+        }
     }
     m
 }
 
 #[test]
-fn ten_thousand_bad_measurements_are_counted_by_the_observer() {
-    let run = Run::new();
-    let launch = run.launch_file("paced.toml", &paced_launch(1));
-    let launch = launch.to_str().expect("UTF-8 path");
-    let mut up = run.spawn_up(&["--launch", launch, "--scenario", "current30", "--duration", "1000"]);
-    let status = run.wait_for_cycle(10, Duration::from_secs(60));
-    let children = child_pids(&status);
-    let transport = Transport::new(&run.name).expect("joining the run");
-    let settings = StackSettings::default();
-    let mut measurements = transport.outbox::<Measurement>(&settings).expect("a measurement publisher");
-    let mut estimates = transport.inbox::<Estimate>(&settings).expect("an estimate subscriber");
-    let mut bits = Bits(0x2545_f491_4f6c_dd1d);
-    // Lossless pacing: a batch of 4 goes out only once the observer's estimates count every
-    // bad sample sent before it (the observer has drained them), so its buffer for this
-    // publisher (4 samples, the oldest overwritten beyond that) never overflows. A sample
-    // lost in the transport would stall the count: the test then fails on the patience.
+fn ten_thousand_bad_measurements_are_counted_by_the_observer_and_the_mpc() {
+    let stack = Stack::start();
+    let transport = Transport::new(&stack.run.name).expect("joining the run");
+    let mut estimates = transport.inbox::<Estimate>(&StackSettings::default()).expect("an estimate subscriber");
     let mut counted = 0;
-    let mut i = 0;
-    let patience = std::time::Instant::now() + Duration::from_secs(240);
-    while counted < SAMPLES {
-        assert!(std::time::Instant::now() < patience, "{i} bad measurements sent, {counted} counted");
+    stack.fuzz(bad_measurement, || {
         estimates.drain(|e| counted = counted.max(e.rejected_inputs)).expect("estimates");
-        if counted < i || i == SAMPLES {
-            std::thread::sleep(Duration::from_micros(200));
-            continue;
+        counted < SAMPLES
+    });
+    drop((estimates, transport));
+    let (_, _, stderr) = stack.stop();
+    let (measurements, estimates) = mpc_refused(&stderr);
+    eprintln!("{SAMPLES} bad measurements: the observer's estimates count {counted} rejected inputs, the mpc {measurements:?} (invalid, old)");
+    assert_eq!(counted, SAMPLES, "rejected_inputs of the observer's estimates");
+    assert_eq!(measurements, [INVALID, OLD], "the mpc's refused measurements (invalid, old)");
+    assert_eq!(estimates, [0, 0], "the mpc's refused estimates (invalid, old)");
+}
+
+/// Bad estimate number `i`: of the FTESO the run flies, generation 1 (the one in charge) or 2
+/// (a newer one the MPC would switch to, were it valid).
+fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
+    let mut e = Estimate { kind: ObserverKind::Fteso as u32, z1: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0], z2: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0], ..Estimate::default() };
+    e.header.seq = next;
+    e.header.sim_time_s = 0.05 * next as f64;
+    e.header.generation = 1 + (bits.next() % 2) as u32;
+    match i % 8 {
+        0 => e.z1[bits.below(6)] = f64::NAN,
+        1 => e.d_hat[bits.below(6)] = bits.sign() * f64::INFINITY,
+        // A time before the start or beyond 1e9 s (the state's own ranges are not applied: a
+        // finite state out of them is an observer that diverged, see `eddy_mpc_node::malformed`).
+        2 => e.header.sim_time_s = if bits.next() % 2 == 0 { -0.05 } else { 2e9 },
+        3 => e.header.layout_version = LAYOUT_VERSION.wrapping_add(1 + (bits.next() % 1000) as u32),
+        4 => e.kind = 3 + (bits.next() % 1000) as u32,
+        5 => e.flags = 1 << (8 + bits.below(24)),
+        6 => {
+            for v in e.z1.iter_mut().chain(e.z2.iter_mut()).chain(e.z3.iter_mut()).chain(e.d_hat.iter_mut()).chain(e.d_hat_filter.iter_mut()) {
+                *v = bits.any();
+            }
+            e.d_hat_filter[bits.below(6)] = f64::NAN;
         }
-        measurements.update_connections().expect("connections");
-        for _ in 0..4.min(SAMPLES - i) {
-            measurements.send(|out| *out = bad_measurement(i, &mut bits)).expect("sending");
-            i += 1;
+        _ => {
+            // Valid, but of a finished cycle, or of an older generation than the one in charge.
+            if bits.next() % 2 == 0 {
+                e.header.seq = 1;
+                e.header.sim_time_s = 0.05;
+                e.header.generation = 1;
+            } else {
+                e.header.generation = 0;
+            }
         }
     }
-    drop((measurements, estimates, transport));
-    let after = run.status().expect("the run still answers");
-    assert_eq!(child_pids(&after), children, "a process died or was restarted: {after}");
-    let cycle = after["cycle"].as_u64().expect("cycle");
-    let down = run.eddy("down", &[]);
-    assert!(down.status.success(), "{}", String::from_utf8_lossy(&down.stderr));
-    assert!(up.wait().expect("waiting for eddy up").success());
-    wait_gone(&children, Duration::from_secs(5)).expect("children still alive");
-    eprintln!("{SAMPLES} bad measurements sent over {cycle} cycles: the observer's estimates count {counted} rejected inputs");
-    assert_eq!(counted, SAMPLES, "rejected_inputs of the observer's estimates");
-    let file: Value = serde_json::from_str(&fs::read_to_string(run.out().join("run.json")).expect("run.json")).expect("JSON");
-    assert_eq!(file["fallback_cycles"], 0, "the MPC was disturbed: {file}");
-    assert!(run.files().is_empty(), "left behind {:?}", run.files());
+    e
+}
+
+#[test]
+fn ten_thousand_bad_estimates_are_counted_by_the_mpc() {
+    let stack = Stack::start();
+    stack.fuzz(bad_estimate, || false);
+    let (_, _, stderr) = stack.stop();
+    let (measurements, estimates) = mpc_refused(&stderr);
+    eprintln!("{SAMPLES} bad estimates: the mpc counts {estimates:?} (invalid, old)");
+    assert_eq!(estimates, [INVALID, OLD], "the mpc's refused estimates (invalid, old)");
+    assert_eq!(measurements, [0, 0], "the mpc's refused measurements (invalid, old)");
 }

@@ -8,13 +8,22 @@
 //! one's (within the timeout; an abandonment cancels the wait). Without an estimate
 //! of the cycle within `--estimate-timeout-ms` (the observer is missing or late) it falls back
 //! to the measured state with d̂ = 0, flags the command, and counts it.
+//!
+//! Every input is screened before it is used: a measurement that fails `Sample::validate`
+//! (NaN, Inf, outside the physical bounds, a foreign layout, unknown flags) is refused as
+//! invalid, and so is an estimate that is [`malformed`] (NaN, Inf, a foreign layout, an
+//! unknown kind or flag, an implausible header); a measurement of a finished cycle, or an
+//! estimate of a finished cycle or of an older generation, as old. Both are counted and the
+//! counts printed when the MPC exits ([`Refused`]); a refused sample changes nothing, the
+//! cycle waits for its real inputs.
 
 use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::time::{Duration, Instant};
 
 use eddy_ipc::{StackSettings, Waiter};
 use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
-use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement};
+use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement, Sample};
 use eddy_simulator::kinematics::eta_dot;
 use nalgebra::Vector6;
 
@@ -70,7 +79,37 @@ fn run(args: &Args) -> Result<(), Fault> {
         command.header.stamps.command_published_ns = monotonic_ns();
         commands.send(|out| *out = command).map_err(Fault::transport)?;
     }
+    if let Some(line) = cycle.refused.report() {
+        // One write, so that the line is whole among the other processes' exit messages.
+        let _ = std::io::stderr().write_all(format!("{line}\n").as_bytes());
+    }
     Ok(())
+}
+
+/// The inputs the MPC refused.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Refused {
+    /// Measurements that failed `Sample::validate`.
+    pub invalid_measurements: u64,
+    /// Valid measurements of a finished cycle, or not newer than the one waiting.
+    pub old_measurements: u64,
+    /// Estimates that failed `Sample::validate`.
+    pub invalid_estimates: u64,
+    /// Valid estimates of a finished cycle, or of an older generation than the one in use.
+    pub old_estimates: u64,
+}
+
+impl Refused {
+    /// The line the MPC prints at its exit when it refused anything:
+    /// `mpc: refused inputs: measurements A invalid, B old; estimates C invalid, D old`.
+    pub fn report(&self) -> Option<String> {
+        (*self != Self::default()).then(|| {
+            format!(
+                "mpc: refused inputs: measurements {} invalid, {} old; estimates {} invalid, {} old",
+                self.invalid_measurements, self.old_measurements, self.invalid_estimates, self.old_estimates
+            )
+        })
+    }
 }
 
 /// The cycle being assembled: the newest measurement and the estimates by cycle.
@@ -82,16 +121,25 @@ struct Cycle {
     /// A swap's announced generation and the cycle it takes over at.
     takeover: Option<(u32, u64)>,
     done: Option<u64>,
+    refused: Refused,
 }
 
 impl Cycle {
     fn offer_measurement(&mut self, m: &Measurement) {
-        if self.done.is_none_or(|d| m.header.seq > d) && self.measurement.is_none_or(|(p, _)| m.header.seq > p.header.seq) {
+        if m.validate().is_err() {
+            self.refused.invalid_measurements += 1;
+        } else if self.done.is_none_or(|d| m.header.seq > d) && self.measurement.is_none_or(|(p, _)| m.header.seq > p.header.seq) {
             self.measurement = Some((*m, Instant::now()));
+        } else {
+            self.refused.old_measurements += 1;
         }
     }
 
     fn offer_estimate(&mut self, e: &Estimate) {
+        if malformed(e) {
+            self.refused.invalid_estimates += 1;
+            return;
+        }
         if !e.in_charge() {
             let announced = e.flags & Estimate::TAKEOVER != 0 && e.header.generation > self.generation;
             let abandoned = e.flags & Estimate::ABANDON != 0 && self.takeover.is_some_and(|(g, _)| g == e.header.generation);
@@ -101,6 +149,7 @@ impl Cycle {
             return; // a shadow's estimate is never used
         }
         if e.header.generation < self.generation || self.done.is_some_and(|d| e.header.seq <= d) {
+            self.refused.old_estimates += 1;
             return; // an older observer's, or a finished cycle's
         }
         if e.header.generation > self.generation {
@@ -138,10 +187,85 @@ impl Cycle {
     }
 }
 
+/// Whether estimate `e` is unusable: `Sample::validate` fails with every finite value of the
+/// observer's state (z1, z2, z3, d̂ and its filter) taken as in range. Those plausibility
+/// ranges are not applied: a finite estimate out of them is not corrupt but an observer that
+/// has diverged, and what the controller makes of that is the controller's choice, the same
+/// in the stack as in the in-process `eddy mission` (which the stack equals in lockstep). It
+/// happens: in current30 at 1.7 s the FTESO roll rate z2[3] is 102.7 rad/s, beyond the
+/// validation's 100.
+pub fn malformed(e: &Estimate) -> bool {
+    let mut probe = *e;
+    for v in probe.z1.iter_mut().chain(&mut probe.z2).chain(&mut probe.z3).chain(&mut probe.d_hat).chain(&mut probe.d_hat_filter) {
+        if v.is_finite() {
+            *v = 0.0;
+        }
+    }
+    probe.validate().is_err()
+}
+
 /// The fallback estimate: the measured state with d̂ = 0.
 fn measured_state(m: &Measurement, generation: u32) -> Estimate {
     let x2 = eta_dot(&Vector6::from(m.eta), &Vector6::from(m.nu));
     let mut e = Estimate { z1: m.eta, z2: x2.into(), ..Estimate::default() };
     e.header.generation = generation;
     e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_refused_line_names_every_count() {
+        let r = Refused { invalid_measurements: 1, old_measurements: 22, invalid_estimates: 333, old_estimates: 0 };
+        let want = "mpc: refused inputs: measurements 1 invalid, 22 old; estimates 333 invalid, 0 old";
+        assert_eq!(r.report().as_deref(), Some(want));
+        assert_eq!(Refused::default().report(), None);
+    }
+
+    #[test]
+    fn invalid_and_old_inputs_are_refused_and_counted() {
+        let mut cycle = Cycle::default();
+        let mut m = Measurement::default();
+        m.header.seq = 5;
+        let mut bad = m;
+        bad.eta[3] = f64::NAN;
+        cycle.offer_measurement(&bad);
+        assert!(cycle.measurement.is_none(), "a NaN measurement was taken");
+        cycle.offer_measurement(&m);
+        let mut e = Estimate::default();
+        e.header.seq = 5;
+        let mut bad = e;
+        bad.d_hat[1] = f64::INFINITY;
+        cycle.offer_estimate(&bad);
+        assert!(cycle.estimates.is_empty(), "an Inf estimate was taken");
+        cycle.offer_estimate(&e);
+        let (got_m, got_e, fallback) = cycle.ready(Duration::ZERO).expect("the cycle is ready");
+        assert_eq!((got_m.header.seq, got_e.header.seq, fallback), (5, 5, false));
+        assert!(got_e.d_hat.iter().all(|x| x.is_finite()));
+        cycle.offer_measurement(&m); // cycle 5 is done
+        cycle.offer_estimate(&e);
+        let want = Refused { invalid_measurements: 1, old_measurements: 1, invalid_estimates: 1, old_estimates: 1 };
+        assert_eq!(cycle.refused, want);
+    }
+
+    #[test]
+    fn a_diverged_estimate_is_not_malformed_a_corrupt_one_is() {
+        let e = Estimate { z2: [0.0, 0.0, 0.0, 103.0, 0.0, 0.0], z3: [2e3; 6], ..Estimate::default() };
+        assert!(e.validate().is_err() && !malformed(&e));
+        for bad in [
+            Estimate { z3: [f64::NAN; 6], ..e },
+            Estimate { d_hat_filter: [0.0, 0.0, 0.0, 0.0, 0.0, f64::NEG_INFINITY], ..e },
+            Estimate { kind: 99, ..e },
+            Estimate { flags: 1 << 20, ..e },
+        ] {
+            assert!(malformed(&bad), "{bad:?}");
+        }
+        let mut foreign = e;
+        foreign.header.layout_version += 1;
+        let mut timeless = e;
+        timeless.header.sim_time_s = -1.0;
+        assert!(malformed(&foreign) && malformed(&timeless));
+    }
 }
