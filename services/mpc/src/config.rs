@@ -6,6 +6,7 @@ use std::time::Duration;
 use eddy_simulator::ActuatorLimits;
 use thiserror::Error;
 
+use crate::current::{CurrentEstimation, ObserverResponse};
 use crate::weights::AdaptiveWeights;
 
 /// How many SQP iterations a cycle may take.
@@ -44,6 +45,29 @@ pub enum DisturbanceFrame {
     Body,
     /// ν̇ += J(η)⁻¹ d̂ along the predicted η: constant in the earth frame (Eq. 11 literally).
     Earth,
+}
+
+/// What the prediction model is told about the water.
+///
+/// In a current the vehicle moves with the water, and the nominal model without current sees
+/// that drift as its own velocity: 1–2 m/s of sway, on which the quadratic sway damping
+/// (Y_v|v| = −1310 kg/m) puts a stiffness of ≈ 5000 N/(m/s) that the true plant (relative sway
+/// ≈ 0) does not have. d̂ cancels that force at the state now, but not its slope: the predicted
+/// response to a heading change is wrong, and the prediction is stiff enough to leave RK4's
+/// stability region. Measured on the paper's 2 m/s current toward 30° (fteso-mpc, 600 s):
+/// `LumpedDisturbance` fails 11988 of 12000 cycles (RMSE 384 m); see the crate's README for the
+/// missions with `CurrentEstimate`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prediction {
+    /// The nominal model in the current estimate V̂_c of [`MpcInput::current`] (constant in the
+    /// earth frame over the horizon), plus `residual_gain` × the rest of d̂ that it does not
+    /// explain, d̂ − d_model(V̂_c) (`current::model_disturbance`), held as `disturbance_frame`
+    /// says (default).
+    ///
+    /// [`MpcInput::current`]: crate::MpcInput::current
+    CurrentEstimate,
+    /// The nominal model in still water plus d̂ held over the horizon: Eq. (11), the paper's.
+    LumpedDisturbance,
 }
 
 /// Soft state constraints of Table 2 with their slack penalties. Each constraint type has one
@@ -103,15 +127,31 @@ pub struct MpcConfig {
     /// paper's 3 s at T_s is not: its closed loop swings ±40° in heading after a 5 m offset in
     /// still water). Paper: T_s.
     pub pred_dt: f64,
-    /// RK4 sub-steps per prediction step; h = pred_dt / pred_substeps must stay below ≈ 2.8 / λ
-    /// for the nominal sway damping λ ≈ 40 |v| s⁻¹, |v| the drift the nominal model sees as
-    /// sway (2 m/s: λ ≈ 80 s⁻¹, h < 35 ms). Default 6 (h = 33 ms); paper layout 2 (25 ms).
+    /// The fewest RK4 sub-steps per prediction step. Each cycle takes more when the state now is
+    /// stiffer: RK4 needs h ρ ≲ 2.8, ρ the spectral radius of ∂ν̇/∂ν, which the quadratic sway
+    /// damping makes ≈ 40 |v_r| s⁻¹ (the lumped prediction sees a 2 m/s drift as v_r: 80 s⁻¹).
+    /// Default 2 (h = 0.1 s): with the current the water-relative sway is small, and 2 stay
+    /// within 0.2 mm of 50 over the 12 s horizon in a 2 m/s cross-current (3: 0.03 mm); the
+    /// lumped prediction is kept stable by the adaptive count. Paper layout 2 (25 ms).
     pub pred_substeps: u32,
     /// Length of each move in prediction steps, `n_c` entries. Default [3, 6, 12, 18, 21]: the
     /// moves start at 0, 0.6, 1.8, 4.2 and 7.8 s and cover the horizon, so the open-loop
     /// unstable yaw (≈ +1 s⁻¹) is not predicted for 9 s on a held input. Paper: [1; 5].
     pub move_blocks: Vec<usize>,
-    /// How d̂ is held over the horizon. Paper (Eq. 11 literally): `Earth`.
+    /// What the prediction knows about the water. Paper (Eq. 11): `LumpedDisturbance`.
+    pub prediction: Prediction,
+    /// With `CurrentEstimate`: the fraction of the residual d̂ − d_model(V̂_c) held over the
+    /// horizon, in [0, 1]. Default 0. The residual is what the current does not explain: here
+    /// (nominal model = plant) only the observer's error, large while it converges or when d
+    /// changes fast, and surge has almost no damping to absorb a constant acceleration error
+    /// (0.5 m/s² held for the 12 s horizon: 6 m/s, 36 m). Measured, 300 s, LESO-MPC, 2 m/s
+    /// toward 30°: gain 1 fails 4324 of 6000 cycles (RMSE 187 m), 0 none (9.9 m).
+    pub residual_gain: f64,
+    /// The estimator of V̂_c from d̂ that the controller runs before each cycle (the current
+    /// for `Prediction::CurrentEstimate` and for the guidance's crab angle).
+    pub current: CurrentEstimation,
+    /// How d̂ (or its residual, with `CurrentEstimate`) is held over the horizon. Paper (Eq. 11
+    /// literally): `Earth`.
     pub disturbance_frame: DisturbanceFrame,
     /// Q_η diagonal on [e_along, e_cross, e_z, e_φ, e_θ, e_ψ] (m, rad), Eq. (12). Default
     /// [1, 10, 100, 1000, 100, 100]: along-track weak (the speed is Q_v's), cross-track 10 per m²
@@ -148,13 +188,16 @@ impl Default for MpcConfig {
             n_c: 5,
             ts: 0.05,
             pred_dt: 0.2,
-            pred_substeps: 6,
+            pred_substeps: 2,
             move_blocks: vec![3, 6, 12, 18, 21],
+            prediction: Prediction::CurrentEstimate,
+            residual_gain: 0.0,
+            current: CurrentEstimation::default(),
             disturbance_frame: DisturbanceFrame::Body,
             q_eta: [1.0, 10.0, 100.0, 1000.0, 100.0, 100.0],
             weights: AdaptiveWeights::default(),
             soft: SoftLimits::default(),
-            limits: ActuatorLimits::default(),
+            limits: ActuatorLimits { thrust_max: 15.0, ..ActuatorLimits::default() },
             thrust_rate_max: 5.0,
             mode: SqpMode::RealTimeIteration,
             time_budget: None,
@@ -188,14 +231,16 @@ fn non_negative(x: f64) -> bool {
 }
 
 impl MpcConfig {
-    /// The paper's layout: prediction on T_s, N_c single-step moves, full SQP (50 iterations,
-    /// tolerance 1e-4).
+    /// The paper's layout: prediction on T_s with d̂ lumped (Eq. 11 literally), N_c single-step
+    /// moves, full SQP (50 iterations, tolerance 1e-4).
     pub fn paper() -> Self {
         Self {
             pred_dt: 0.05,
             pred_substeps: 2,
             move_blocks: vec![1; 5],
+            prediction: Prediction::LumpedDisturbance,
             disturbance_frame: DisturbanceFrame::Earth,
+            limits: ActuatorLimits::default(),
             thrust_rate_max: f64::INFINITY,
             mode: SqpMode::PAPER,
             ..Self::default()
@@ -221,6 +266,8 @@ impl MpcConfig {
         check("q_eta", self.q_eta.iter().all(|&q| non_negative(q)), self.q_eta, "finite and >= 0")?;
         self.validate_weights()?;
         self.validate_soft()?;
+        check("residual_gain", (0.0..=1.0).contains(&self.residual_gain), self.residual_gain, "in [0, 1]")?;
+        self.validate_current()?;
         let l = &self.limits;
         check("limits.thrust_max", positive(l.thrust_max), l.thrust_max, "finite and > 0")?;
         check("limits.fin_max", positive(l.fin_max), l.fin_max, "finite and > 0")?;
@@ -250,6 +297,15 @@ impl MpcConfig {
         check("weights.r0", w.r0.iter().all(|&r| positive(r)), w.r0, "finite and > 0")?;
         check("weights.rho", w.rho.iter().all(|&r| non_negative(r)), w.rho, "finite and >= 0")?;
         check("weights.gamma", w.gamma.iter().all(|&g| non_negative(g)), w.gamma, "finite and >= 0")
+    }
+
+    fn validate_current(&self) -> Result<(), MpcConfigError> {
+        let c = &self.current;
+        check("current.regularisation", positive(c.regularisation), c.regularisation, "finite and > 0")?;
+        check("current.max_speed", positive(c.max_speed), c.max_speed, "finite and > 0")?;
+        check("current.max_rate", c.max_rate > 0.0, c.max_rate, "> 0 (infinite: no limit)")?;
+        let response_ok = c.response.as_ref().is_none_or(ObserverResponse::is_valid);
+        check("current.response", response_ok, &c.response, "None, or positive Hurwitz gains (β1 β2 > β3) and τ > 0")
     }
 
     fn validate_soft(&self) -> Result<(), MpcConfigError> {

@@ -1,9 +1,11 @@
 //! The cost of Eq. (12) with the soft constraints of Table 2.
 //!
 //! Tracking error per prediction step i (12 components): [e_along, e_cross, e_z, e_φ, e_θ, e_ψ,
-//! ν − ν_ref], the horizontal position error rotated into the path axes of the reference point
-//! and the yaw error wrapped to (−π, π].
+//! ν_r − ν_ref], the horizontal position error rotated into the path axes of the reference point,
+//! the attitude errors wrapped to (−π, π] and ν_r the velocity through the water the prediction
+//! assumes.
 
+use eddy_simulator::kinematics::rotation;
 use nalgebra::Vector3;
 
 use crate::config::SoftLimits;
@@ -12,6 +14,10 @@ use crate::RefPoint;
 
 /// Components of the tracking error per prediction step.
 pub(crate) const N_ERR: usize = 12;
+
+/// The attitude components of the tracking error (φ, θ, ψ), wrapped to (−π, π]: the plant's
+/// angles are continuous, so a vehicle that has rolled over once has φ ≈ −2π.
+pub(crate) const ANGLES: std::ops::Range<usize> = 3..6;
 
 /// The tracking-error component each soft constraint limits: cross-track, φ, θ, ψ − ψ_ref.
 pub(crate) const SOFT_COMPONENT: [usize; 4] = [1, 3, 4, 5];
@@ -27,23 +33,34 @@ pub(crate) fn wrap_angle(a: f64) -> f64 {
     if w == -std::f64::consts::PI { std::f64::consts::PI } else { w }
 }
 
+/// What a trajectory's errors are measured from, besides the reference.
+pub(crate) struct Origin {
+    /// The position the trajectory's positions are relative to (the vehicle's now).
+    pub(crate) position: Vector3<f64>,
+    /// The current the prediction runs in (earth frame): the velocity error is that of the
+    /// velocity through the water, ν − [R(Θ)ᵀ V_c; 0] (ν itself for the lumped prediction).
+    pub(crate) current: Vector3<f64>,
+}
+
 /// Tracking errors of the steps after `from` into `out` (row i: the state after step i + 1
-/// against `reference[i]`). `origin` is the position the trajectory's positions are relative to.
-pub(crate) fn tracking_errors(traj: &Trajectory, origin: &Vector3<f64>, reference: &[RefPoint], from: usize, out: &mut [f64]) {
+/// against `reference[i]`).
+pub(crate) fn tracking_errors(traj: &Trajectory, origin: &Origin, reference: &[RefPoint], from: usize, out: &mut [f64]) {
     for (i, r) in reference.iter().enumerate().skip(from) {
         let x = &traj.states[i + 1];
         let e = &mut out[N_ERR * i..N_ERR * (i + 1)];
-        let dx = x.eta[0] - (r.eta_ref[0] - origin[0]);
-        let dy = x.eta[1] - (r.eta_ref[1] - origin[1]);
+        let dx = x.eta[0] - (r.eta_ref[0] - origin.position[0]);
+        let dy = x.eta[1] - (r.eta_ref[1] - origin.position[1]);
         let (s, c) = r.path_angle.sin_cos();
         e[0] = c * dx + s * dy;
         e[1] = -s * dx + c * dy;
-        e[2] = x.eta[2] - (r.eta_ref[2] - origin[2]);
-        e[3] = x.eta[3] - r.eta_ref[3];
-        e[4] = x.eta[4] - r.eta_ref[4];
-        e[5] = wrap_angle(x.eta[5] - r.eta_ref[5]);
+        e[2] = x.eta[2] - (r.eta_ref[2] - origin.position[2]);
+        for k in ANGLES {
+            e[k] = wrap_angle(x.eta[k] - r.eta_ref[k]);
+        }
+        let w = rotation(x.eta[3], x.eta[4], x.eta[5]).transpose() * origin.current;
+        let water = [w[0], w[1], w[2], 0.0, 0.0, 0.0];
         for k in 0..6 {
-            e[6 + k] = x.nu[k] - r.nu_ref[k];
+            e[6 + k] = x.nu[k] - water[k] - r.nu_ref[k];
         }
     }
 }

@@ -7,7 +7,8 @@
 //! miss a waypoint when a cross current pushes the vehicle off the path. The mission is complete
 //! when the vehicle passes the last waypoint that way.
 
-use nalgebra::{Vector2, Vector6};
+use eddy_simulator::Remus100Params;
+use nalgebra::{Vector2, Vector3, Vector6};
 
 use crate::RefPoint;
 
@@ -97,20 +98,31 @@ impl Path {
     }
 }
 
-/// Guidance state: the active segment and the nominal speed.
+/// Guidance state: the active segment, the nominal speed and the roll it is flown at.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Guidance {
     path: Path,
-    /// Nominal speed U (m/s): the surge reference and the rate at which the horizon's reference
-    /// points advance along the path.
-    pub speed: f64,
+    /// Nominal speed U (m/s) through the water: the surge reference.
+    speed: f64,
+    /// φ_ref (rad): the trim roll of straight flight at U, where the propeller torque of the
+    /// thrust −X_u|u| U² balances the righting moment (−8.7° at 2 m/s, −14.1° at 2.5 m/s). A
+    /// level reference would make the MPC trade speed for roll: at Q_φ = 1000 it flew 1.95 m/s
+    /// for a 2.2 m/s reference in still water.
+    roll: f64,
     active: usize,
     complete: bool,
 }
 
 impl Guidance {
-    pub fn new(path: Path, speed: f64) -> Self {
-        Self { path, speed, active: 0, complete: false }
+    /// The guidance of `path` at `speed` for a vehicle of parameters `params`.
+    pub fn new(path: Path, speed: f64, params: &Remus100Params) -> Self {
+        let roll = params.trim_roll(-params.x_uu * speed * speed).unwrap_or(0.0);
+        Self { path, speed, roll, active: 0, complete: false }
+    }
+
+    /// Nominal speed U (m/s).
+    pub fn speed(&self) -> f64 {
+        self.speed
     }
 
     pub fn path(&self) -> &Path {
@@ -139,20 +151,71 @@ impl Guidance {
         }
     }
 
-    /// Fills the horizon's references: point i (1-based) lies U·i·dt ahead of the vehicle's
-    /// projection on the path, at the path's depth and course, level, with ν_ref = [U, 0, …].
-    pub fn fill_reference(&self, here: &PathPosition, dt: f64, out: &mut [RefPoint]) {
+    /// Fills the horizon's references for a vehicle at `depth` (m) in the water's velocity
+    /// `current` (earth frame, m/s; zero: still water). Point i (1-based) lies i · dt of
+    /// progress ahead of the vehicle's projection on the path, on its course, at the trim roll,
+    /// heading with the crab angle of [`crab`], with ν_ref = [U, 0, …] through the water (the
+    /// MPC's velocity error is taken relative to the water it predicts with). Progress: at the
+    /// ground speed made good along the path at the point before, so that the reference moves as
+    /// fast as the vehicle can. Depth: from `depth` toward the path's at the glide angle of
+    /// [`glide`].
+    pub fn fill_reference(&self, here: &PathPosition, depth: f64, current: &Vector3<f64>, dt: f64, out: &mut [RefPoint]) {
+        let water = Vector2::new(current[0], current[1]);
         let nu_ref = Vector6::new(self.speed, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut ahead, mut course) = (0.0, here.course);
         for (i, point) in out.iter_mut().enumerate() {
-            let ahead = self.speed * dt * (i + 1) as f64;
-            let (p, course) = self.path.point_ahead(here.segment, here.along.max(0.0), ahead);
-            *point = RefPoint {
-                eta_ref: Vector6::new(p[0], p[1], self.path.depth, 0.0, 0.0, course),
-                nu_ref,
-                path_angle: course,
-            };
+            ahead += crab(course, self.speed, &water).ground_speed * dt;
+            let p;
+            (p, course) = self.path.point_ahead(here.segment, here.along.max(0.0), ahead);
+            let heading = crab(course, self.speed, &water).heading;
+            let (z, pitch) = glide(depth, self.path.depth, self.speed, dt * (i + 1) as f64);
+            *point = RefPoint { eta_ref: Vector6::new(p[0], p[1], z, self.roll, pitch, heading), nu_ref, path_angle: course };
         }
     }
+}
+
+/// Glide angle of a depth change (rad): 15°, inside Table 2's 20° pitch limit.
+const GLIDE: f64 = 15.0 * std::f64::consts::PI / 180.0;
+
+/// The depth and pitch references `t` seconds ahead for a vehicle at `depth` that changes to
+/// `target` gliding at 15° at `speed`: the depth moves at speed · sin 15° until it reaches the
+/// target, the pitch is −15° while diving (+15° while climbing), level after. A step to the
+/// target instead (the vehicle starts at the surface, 50 m above the path) makes the depth error
+/// outweigh everything else in the cost: the MPC then spends heading and roll on diving.
+pub fn glide(depth: f64, target: f64, speed: f64, t: f64) -> (f64, f64) {
+    let reach = speed * GLIDE.sin() * t;
+    let change = target - depth;
+    if change.abs() <= reach {
+        (target, 0.0)
+    } else {
+        (depth + reach.copysign(change), -GLIDE.copysign(change))
+    }
+}
+
+/// Largest crab angle |β| the guidance asks for (rad): past it the cross current wins.
+const MAX_CRAB: f64 = 75.0 * std::f64::consts::PI / 180.0;
+/// Smallest progress along the path the reference assumes, as a fraction of U: against a
+/// current the vehicle cannot stem, the reference still moves ahead.
+const MIN_PROGRESS: f64 = 0.1;
+
+/// A heading that makes good a course in a current.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crab {
+    /// ψ (rad).
+    pub heading: f64,
+    /// Ground speed along the course (m/s).
+    pub ground_speed: f64,
+}
+
+/// The heading ψ whose water-relative velocity at `speed` U makes the ground velocity lie along
+/// `course` χ in the current `water` [V_N, V_E]: with V_cross the current's component to
+/// starboard of the course and V_along along it, sin β = V_cross / U (|β| ≤ 75°), ψ = χ − β,
+/// and the ground speed made good U cos β + V_along (at least 0.1 U).
+pub fn crab(course: f64, speed: f64, water: &Vector2<f64>) -> Crab {
+    let (s, c) = course.sin_cos();
+    let (along, cross) = (c * water[0] + s * water[1], c * water[1] - s * water[0]);
+    let beta = (cross / speed).clamp(-MAX_CRAB.sin(), MAX_CRAB.sin()).asin();
+    Crab { heading: course - beta, ground_speed: (speed * beta.cos() + along).max(MIN_PROGRESS * speed) }
 }
 
 /// Why a path cannot be built.
@@ -190,7 +253,7 @@ mod tests {
 
     #[test]
     fn segments_switch_when_passing_the_perpendicular_and_complete_at_the_end() {
-        let mut g = Guidance::new(l_path(), 2.0);
+        let mut g = Guidance::new(l_path(), 2.0, &Remus100Params::default());
         assert_eq!(g.update(&Vector2::new(99.0, 30.0)).segment, 0);
         // Off the path by 30 m, but past the first waypoint's perpendicular.
         assert_eq!(g.update(&Vector2::new(100.5, 30.0)).segment, 1);
@@ -201,13 +264,13 @@ mod tests {
 
     #[test]
     fn references_advance_along_the_polyline_around_corners() {
-        let g = Guidance::new(l_path(), 2.0);
+        let g = Guidance::new(l_path(), 2.0, &Remus100Params::default());
         let here = g.path().locate(0, &Vector2::new(98.0, 1.0));
         let mut refs = vec![
             RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 };
             3
         ];
-        g.fill_reference(&here, 1.0, &mut refs);
+        g.fill_reference(&here, 50.0, &Vector3::zeros(), 1.0, &mut refs);
         assert!((refs[0].eta_ref[0] - 100.0).abs() < 1e-12 && refs[0].eta_ref[1].abs() < 1e-12);
         assert!((refs[2].eta_ref[0] - 100.0).abs() < 1e-12 && (refs[2].eta_ref[1] - 4.0).abs() < 1e-12);
         assert!((refs[2].path_angle - std::f64::consts::FRAC_PI_2).abs() < 1e-12);

@@ -2,10 +2,9 @@
 //! finite-difference linearisation of its tracking errors with respect to the moves.
 
 use eddy_simulator::{Actuators, State};
-use nalgebra::Vector3;
 
 use crate::config::{MpcConfig, SoftLimits};
-use crate::cost::{merit, tracking_errors, wrap_angle, Weights, N_ERR};
+use crate::cost::{merit, tracking_errors, wrap_angle, Origin, Weights, ANGLES, N_ERR};
 use crate::plan::Moves;
 use crate::prediction::{Predictor, Trajectory};
 use crate::{MpcInput, RefPoint};
@@ -19,8 +18,8 @@ pub(crate) struct Problem<'a> {
     pub(crate) moves: &'a Moves,
     pub(crate) soft: &'a SoftLimits,
     reference: &'a [RefPoint],
-    /// The vehicle's position now; predicted positions are relative to it.
-    origin: Vector3<f64>,
+    /// The vehicle's position now (predicted positions are relative to it) and the current.
+    origin: Origin,
     /// The state now (position zeroed: relative to `origin`) and the actuators standing now.
     x0: State,
     a0: Actuators,
@@ -70,7 +69,7 @@ impl<'a> Problem<'a> {
             moves,
             soft,
             reference: input.reference,
-            origin: input.x_hat.position(),
+            origin: Origin { position: input.x_hat.position(), current: predictor.current() },
             x0,
             a0: input.actuators,
             u0,
@@ -110,7 +109,7 @@ impl<'a> Problem<'a> {
             col[..N_ERR * from].fill(0.0);
             for (r, g) in col.iter_mut().enumerate().skip(N_ERR * from) {
                 let diff = scratch.err[r] - base.err[r];
-                *g = if r % N_ERR == 5 { wrap_angle(diff) } else { diff } / h;
+                *g = if ANGLES.contains(&(r % N_ERR)) { wrap_angle(diff) } else { diff } / h;
             }
         }
     }

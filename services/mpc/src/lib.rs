@@ -4,6 +4,11 @@
 //! actuator constraints (15)–(16), Table 2's soft state limits, and a Gauss-Newton SQP whose
 //! condensed QPs clarabel solves.
 //!
+//! Ocean-current-adaptive prediction (default, [`Prediction::CurrentEstimate`]): [`current`]
+//! recovers the water velocity V̂_c that explains d̂, the prediction runs the nominal model in
+//! that current plus the part of d̂ it leaves unexplained, and [`guidance`] crabs against it.
+//! [`Prediction::LumpedDisturbance`] is Eq. (11) as printed.
+//!
 //! Decision variables: N_c moves of the actuator commands [thrust, δ_s, δ_r]; the input is held
 //! after the last move. [`MpcConfig::default`] has Table 2's values; see `config` for the options
 //! beyond the paper and [`MpcConfig::paper`] for the paper's exact layout.
@@ -13,9 +18,10 @@
 //! could not be avoided; the solver object itself is built once and updated in place.
 
 mod condense;
-pub mod guidance;
 mod config;
 mod cost;
+pub mod current;
+pub mod guidance;
 mod horizon;
 mod plan;
 mod prediction;
@@ -26,9 +32,10 @@ mod weights;
 use std::time::Duration;
 
 use eddy_simulator::{Actuators, State};
-use nalgebra::Vector6;
+use nalgebra::{Vector3, Vector6};
 
-pub use config::{DisturbanceFrame, MpcConfig, MpcConfigError, SoftLimits, SqpMode};
+pub use config::{DisturbanceFrame, MpcConfig, MpcConfigError, Prediction, SoftLimits, SqpMode};
+pub use current::{CurrentEstimation, CurrentEstimator, ObserverResponse};
 pub use sqp::Mpc;
 pub use weights::{body_disturbance, q_v, r_weight, AdaptiveWeights, R_DOF};
 
@@ -51,6 +58,10 @@ pub struct MpcInput<'a> {
     pub x_hat: State,
     /// d̂: the earth-frame lumped disturbance (accelerations of η̈), Eq. (8).
     pub d_hat: Vector6<f64>,
+    /// V̂_c: the earth-frame current estimate (m/s) that [`Prediction::CurrentEstimate`]
+    /// predicts with, normally [`CurrentEstimator::update`] of this cycle's x̂ and d̂ (zero:
+    /// the paper's prediction). Ignored by [`Prediction::LumpedDisturbance`].
+    pub current: Vector3<f64>,
     /// The actuators standing now (the fins where their slew has brought them).
     pub actuators: Actuators,
     /// `n_p` points: `reference[i − 1]` is the reference i prediction steps (i · `pred_dt`) ahead.

@@ -1,6 +1,9 @@
-//! The prediction model of Eq. (11): RK4 of the nominal model (no current) with the observer's
-//! lumped disturbance d̂ held constant over the horizon. d̂ is an earth-frame acceleration of η̈
-//! (Eq. 8), so it enters the body-frame dynamics as ν̇ += J(η)⁻¹ d̂, with J at the attitude now
+//! The prediction model: RK4 of the nominal model with a disturbance held constant over the
+//! horizon. With [`Prediction::LumpedDisturbance`] that is Eq. (11): no current, the observer's
+//! lumped disturbance d̂ added. With [`Prediction::CurrentEstimate`] the nominal model runs in
+//! the estimated current V̂_c (constant in the earth frame) and only the residual
+//! d̂ − d_model(V̂_c) is added, scaled by `residual_gain` (default 0). The added term is an earth-frame acceleration of η̈ (Eq. 8), so it
+//! enters the body-frame dynamics as ν̇ += J(η)⁻¹ d, with J at the attitude now
 //! ([`DisturbanceFrame::Body`], default) or along the prediction ([`DisturbanceFrame::Earth`]).
 //! The fins follow their commands through the plant's slew law ([`ActuatorRamp`]).
 //!
@@ -9,9 +12,18 @@
 
 use eddy_simulator::kinematics::nu_from_eta_dot;
 use eddy_simulator::{ActuatorLimits, ActuatorRamp, Actuators, Remus100, State};
-use nalgebra::{Vector3, Vector6};
+use nalgebra::{Matrix6, Vector3, Vector6};
 
-use crate::config::{DisturbanceFrame, MpcConfig};
+use crate::config::{DisturbanceFrame, MpcConfig, Prediction};
+use crate::current::model_disturbance;
+
+/// Largest h ρ the adaptive sub-steps allow (RK4 is stable to 2.79 on the real axis, 2.83 on the
+/// imaginary one).
+const STABLE_H_RHO: f64 = 2.0;
+/// Most RK4 sub-steps per prediction step.
+const MAX_SUBSTEPS: u32 = 12;
+/// Velocity step of the stiffness estimate's finite differences (m/s, rad/s).
+const JAC_STEP: f64 = 1e-5;
 
 /// A predicted trajectory: the state and the standing actuators at the start of each step
 /// (index 0: now; index i: after step i).
@@ -33,17 +45,23 @@ impl Trajectory {
     }
 }
 
-/// The discrete model F_d + B_d d̂ of Eq. (11).
+/// The discrete model: F_d + B_d d̂ of Eq. (11), or F_d in V̂_c + B_d (d̂ − d_model(V̂_c)).
 pub(crate) struct Predictor {
     model: Remus100,
     /// The slew law without the range clamp: the QP keeps commands in range, and the finite
     /// differences must see the model's slope at the range's edge.
     limits: ActuatorLimits,
     dt: f64,
+    /// The configured RK4 sub-steps per prediction step, and this cycle's (at least as many).
+    min_substeps: u32,
     substeps: u32,
     frame: DisturbanceFrame,
-    /// d̂ (earth frame), and J(η_now)⁻¹ d̂.
-    d_hat: Vector6<f64>,
+    prediction: Prediction,
+    residual_gain: f64,
+    /// The current the model runs in (earth frame): V̂_c, or zero for the lumped prediction.
+    current: Vector3<f64>,
+    /// The added disturbance (earth frame), and J(η_now)⁻¹ of it.
+    d_earth: Vector6<f64>,
     d_nu: Vector6<f64>,
 }
 
@@ -54,17 +72,54 @@ impl Predictor {
             model,
             limits,
             dt: c.pred_dt,
+            min_substeps: c.pred_substeps,
             substeps: c.pred_substeps,
             frame: c.disturbance_frame,
-            d_hat: Vector6::zeros(),
+            prediction: c.prediction,
+            residual_gain: c.residual_gain,
+            current: Vector3::zeros(),
+            d_earth: Vector6::zeros(),
             d_nu: Vector6::zeros(),
         }
     }
 
-    /// The disturbance held over the coming horizon, `eta0` the attitude now.
-    pub(crate) fn set_disturbance(&mut self, d_hat: &Vector6<f64>, eta0: &Vector6<f64>) {
-        self.d_nu = nu_from_eta_dot(eta0, d_hat);
-        self.d_hat = *d_hat;
+    /// The water over the coming horizon: d̂ and the current estimate V̂_c of this cycle, `x0`
+    /// and `a0` the state and the actuators now.
+    pub(crate) fn set_disturbance(&mut self, d_hat: &Vector6<f64>, current: &Vector3<f64>, x0: &State, a0: &Actuators) {
+        (self.current, self.d_earth) = match self.prediction {
+            Prediction::LumpedDisturbance => (Vector3::zeros(), *d_hat),
+            Prediction::CurrentEstimate => {
+                (*current, (d_hat - model_disturbance(&self.model, x0, a0, current)) * self.residual_gain)
+            }
+        };
+        self.d_nu = nu_from_eta_dot(&x0.eta, &self.d_earth);
+        self.substeps = self.stable_substeps(x0, a0);
+    }
+
+    /// Sub-steps that keep RK4 stable at the state now: h ρ ≤ [`STABLE_H_RHO`], ρ the spectral
+    /// radius of ∂ν̇/∂ν (forward differences), never fewer than configured, at most
+    /// [`MAX_SUBSTEPS`]. The quadratic damping makes ρ grow with the speed through the water the
+    /// model sees (sway: ≈ 40 |v_r| s⁻¹), which is large whenever that model's water is wrong:
+    /// before the current estimate has settled, or always with the lumped prediction in a
+    /// current (2 m/s of drift seen as sway: ρ ≈ 80 s⁻¹).
+    fn stable_substeps(&self, x0: &State, a0: &Actuators) -> u32 {
+        let f0 = self.model.nu_dot(x0, a0, &self.current);
+        let jac = Matrix6::from_fn(|i, j| {
+            let mut x = *x0;
+            x.nu[j] += JAC_STEP;
+            (self.model.nu_dot(&x, a0, &self.current)[i] - f0[i]) / JAC_STEP
+        });
+        if !jac.iter().all(|v| v.is_finite()) {
+            return self.min_substeps;
+        }
+        let rho = jac.complex_eigenvalues().iter().fold(0f64, |m, l| m.max(l.norm()));
+        let needed = (self.dt * rho / STABLE_H_RHO).ceil();
+        (needed.min(f64::from(MAX_SUBSTEPS)) as u32).max(self.min_substeps)
+    }
+
+    /// The current the model runs in this cycle (earth frame).
+    pub(crate) fn current(&self) -> Vector3<f64> {
+        self.current
     }
 
     /// Simulates `traj` from its step `from` to its end, step i commanded by
@@ -101,12 +156,12 @@ impl Predictor {
         }
     }
 
-    /// ẋ of the nominal model with ν̇ += J(η)⁻¹ d̂ (Eq. 11's B_d d̂ term).
+    /// ẋ of the nominal model in the current with ν̇ += J(η)⁻¹ d (Eq. 11's B_d d̂ term).
     fn derivative(&self, x: &State, act: &Actuators) -> State {
-        let mut d = self.model.derivative(x, act, &Vector3::zeros());
+        let mut d = self.model.derivative(x, act, &self.current);
         d.nu += match self.frame {
             DisturbanceFrame::Body => self.d_nu,
-            DisturbanceFrame::Earth => nu_from_eta_dot(&x.eta, &self.d_hat),
+            DisturbanceFrame::Earth => nu_from_eta_dot(&x.eta, &self.d_earth),
         };
         d
     }
@@ -119,11 +174,12 @@ fn add_scaled(x: &State, d: &State, h: f64) -> State {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use eddy_simulator::{ConstantCurrent, Plant, PlantConfig, Remus100Params};
+    use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig, Remus100Params};
 
     /// Largest position error over the horizon of `config` against the same prediction with
     /// 50 sub-steps, for a vehicle heading north and drifting east with a `drift` m/s
-    /// cross-current: the nominal model sees the drift as sway, the stiffest case (λ ≈ 40 |v| s⁻¹).
+    /// cross-current. The lumped prediction sees the drift as sway, the stiffest case
+    /// (ρ ≈ 40 |v| s⁻¹); the current-aware one is given the true current.
     fn worst_error(config: &MpcConfig, drift: f64) -> f64 {
         let current = ConstantCurrent { speed: drift, direction: std::f64::consts::FRAC_PI_2 };
         let start = State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.5, drift, 0.0, 0.0, 0.0, 0.0) };
@@ -131,9 +187,10 @@ mod tests {
         let plant = Plant::new(Remus100Params::default(), PlantConfig::default(), start).with_actuators(cruise);
         let nominal = Remus100::new(Remus100Params::default());
         let d_hat = plant.disturbance(&nominal, &current);
+        let v_c = current.velocity(&start.position(), 0.0);
         let predict = |substeps| {
             let mut p = Predictor::new(nominal.clone(), &MpcConfig { pred_substeps: substeps, ..config.clone() });
-            p.set_disturbance(&d_hat, &start.eta);
+            p.set_disturbance(&d_hat, &v_c, &start, &cruise);
             let mut traj = Trajectory::new(config.n_p);
             traj.states[0] = start;
             traj.actuators[0] = cruise;
@@ -144,16 +201,19 @@ mod tests {
         fine.states.iter().zip(&coarse.states).map(|(a, b)| (a.position() - b.position()).norm()).fold(0.0, f64::max)
     }
 
-    /// Measured at pred_dt = 0.2 s (default), 2 m/s drift: 5 sub-steps diverge (16 m), 6 give
-    /// 1e-4 m; at 1.5 m/s 5 suffice. At the paper's 0.05 s, 1 sub-step diverges from 1.5 m/s on.
+    /// Measured at pred_dt = 0.2 s, lumped, 2 m/s drift: 5 fixed sub-steps diverge (16 m), 6 give
+    /// 1e-4 m; the adaptive count keeps any minimum stable (1: 0.8 mm). Current-aware with the
+    /// true current: 1 sub-step 4.6 mm, 2 0.15 mm, 3 0.03 mm.
     #[test]
     fn default_substeps_are_stable_and_accurate_up_to_2_m_per_s_drift() {
-        for config in [MpcConfig::default(), MpcConfig::paper()] {
+        let lumped = MpcConfig { prediction: Prediction::LumpedDisturbance, ..MpcConfig::default() };
+        for config in [MpcConfig::default(), lumped, MpcConfig::paper()] {
             for frame in [DisturbanceFrame::Body, DisturbanceFrame::Earth] {
                 let config = MpcConfig { disturbance_frame: frame, ..config.clone() };
                 for drift in [0.5, 1.0, 1.5, 2.0] {
                     let e = worst_error(&config, drift);
-                    assert!(e < 1e-3, "pred_dt {} x {} sub-steps, {frame:?}, drift {drift}: {e} m", config.pred_dt, config.pred_substeps);
+                    let what = format!("{:?}, pred_dt {} x {} sub-steps, {frame:?}, drift {drift}", config.prediction, config.pred_dt, config.pred_substeps);
+                    assert!(e < 1e-3, "{what}: {e} m");
                 }
             }
         }

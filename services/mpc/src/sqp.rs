@@ -95,7 +95,7 @@ impl Mpc {
     }
 
     /// One control cycle. Never fails: on a failed QP, a non-finite prediction or an invalid
-    /// input (reference not n_p long, non-finite state or disturbance) the command is the
+    /// input (reference not n_p long, non-finite state, disturbance or current) the command is the
     /// shifted previous plan's, the status `Failed`, and [`Mpc::failures`] counts it.
     pub fn solve(&mut self, input: &MpcInput) -> MpcOutput {
         let started = Instant::now();
@@ -107,9 +107,10 @@ impl Mpc {
         let valid = input.reference.len() == self.config.n_p
             && input.x_hat.is_finite()
             && input.d_hat.iter().all(|v| v.is_finite())
+            && input.current.iter().all(|v| v.is_finite())
             && input.actuators.is_finite();
         let (outcome, iterations) = if valid {
-            self.predictor.set_disturbance(&input.d_hat, &input.x_hat.eta);
+            self.predictor.set_disturbance(&input.d_hat, &input.current, &input.x_hat, &input.actuators);
             let mut tracking = [0.0; N_ERR];
             tracking[..6].copy_from_slice(&self.config.q_eta);
             tracking[6..].copy_from_slice(&q_v);

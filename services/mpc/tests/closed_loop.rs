@@ -1,35 +1,43 @@
-//! The closed loop on the plant in a constant 0.5 m/s cross-current (toward east) along a line
-//! north: with the exact disturbance the MPC holds the line (crabbing), with d̂ = 0 it keeps an
-//! offset.
+//! The closed loop on the plant in a constant cross-current (toward east) along a path north,
+//! with the crate's guidance: with the exact disturbance the current-aware prediction holds the
+//! line (crabbing), with d̂ = 0 an offset remains, and in a strong current the lumped
+//! prediction of Eq. (11) does worse than the current-aware one.
 
 mod common;
 
-use eddy_mpc::{Mpc, MpcConfig, MpcStatus};
+use eddy_mpc::{Mpc, MpcConfig, MpcStatus, Prediction};
 use eddy_simulator::ConstantCurrent;
 
 const SECONDS: f64 = 150.0;
 /// The steady-state window at the end of the run.
 const STEADY: f64 = 50.0;
 
-/// Mean |cross-track error| over the last `STEADY` seconds, and the failure count.
-fn steady_cross_track(exact: bool) -> (f64, u64) {
-    let current = ConstantCurrent { speed: 0.5, direction: 90f64.to_radians() };
-    let mut mpc = Mpc::new(MpcConfig::default(), common::nominal()).unwrap();
+/// Mean |cross-track error| over the last `STEADY` seconds and the failure count, in a `speed`
+/// m/s current toward east.
+fn steady_cross_track(config: MpcConfig, speed: f64, exact: bool) -> (f64, u64) {
+    let current = ConstantCurrent { speed, direction: 90f64.to_radians() };
+    let mut mpc = Mpc::new(config, common::nominal()).unwrap();
     let (mut sum, mut n) = (0.0, 0usize);
-    common::closed_loop(&mut mpc, &current, exact, SECONDS, |out, plant| {
-        assert_ne!(out.status, MpcStatus::Failed, "t = {}", plant.time());
+    common::closed_loop(&mut mpc, &current, exact, SECONDS, |_, plant, cross_track| {
         if plant.time() > SECONDS - STEADY {
-            sum += plant.state().eta[1].abs();
+            sum += cross_track.abs();
             n += 1;
         }
     });
     (sum / n as f64, mpc.failures())
 }
 
-/// Measured: 0.39 m (crab angle 18°).
+/// Measured: 0.07 m (crab angle 19°).
 #[test]
 fn exact_disturbance_removes_the_cross_track_offset() {
-    let (error, failures) = steady_cross_track(true);
+    let config = MpcConfig::default();
+    let current = ConstantCurrent { speed: 0.5, direction: 90f64.to_radians() };
+    let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
+    common::closed_loop(&mut mpc, &current, true, 10.0, |out, plant, _| {
+        assert_ne!(out.status, MpcStatus::Failed, "t = {}", plant.time());
+    });
+    let (error, failures) = steady_cross_track(config, 0.5, true);
+    println!("0.5 m/s, exact d: {error:.3} m");
     assert_eq!(failures, 0);
     assert!(error < 1.0, "steady cross-track error with the exact d: {error:.3} m");
 }
@@ -37,6 +45,19 @@ fn exact_disturbance_removes_the_cross_track_offset() {
 /// Measured: 6.5 m (the nominal model does not know why the vehicle drifts).
 #[test]
 fn without_the_disturbance_an_offset_remains() {
-    let (error, _) = steady_cross_track(false);
+    let (error, _) = steady_cross_track(MpcConfig::default(), 0.5, false);
+    println!("0.5 m/s, d̂ = 0: {error:.3} m");
     assert!(error > 3.0, "steady cross-track error with d̂ = 0: {error:.3} m");
+}
+
+/// 1.5 m/s across the path (crab angle 43°), exact d̂, the same current estimate for the
+/// guidance in both runs. Measured: current-aware 0.2 m; lumped (Eq. 11) 8.1 m.
+#[test]
+fn the_current_aware_prediction_holds_the_line_where_the_lumped_one_does_not() {
+    let lumped = MpcConfig { prediction: Prediction::LumpedDisturbance, ..MpcConfig::default() };
+    let (aware, aware_failures) = steady_cross_track(MpcConfig::default(), 1.5, true);
+    let (paper, paper_failures) = steady_cross_track(lumped, 1.5, true);
+    println!("mean |e_y| over the last {STEADY} s: current-aware {aware:.3} m ({aware_failures} failures), lumped {paper:.3} m ({paper_failures} failures)");
+    assert!(aware < 1.0, "current-aware: {aware:.3} m");
+    assert!(paper > aware + 1.0, "lumped {paper:.3} m against current-aware {aware:.3} m");
 }

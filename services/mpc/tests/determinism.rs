@@ -20,7 +20,7 @@ fn run(config: &MpcConfig) -> Vec<Vec<u64>> {
     let current = ConstantCurrent { speed: 0.5, direction: 1.0 };
     let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
     let mut outputs = Vec::new();
-    common::closed_loop(&mut mpc, &current, true, 5.0, |out, _| outputs.push(bits(out)));
+    common::closed_loop(&mut mpc, &current, true, 5.0, |out, _, _| outputs.push(bits(out)));
     outputs
 }
 

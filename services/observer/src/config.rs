@@ -51,14 +51,27 @@ impl FromStr for ObserverKind {
 }
 
 /// The FTESO's fractional powers α1, α2, α3 of Eq. (9).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Exponents {
-    /// Table 2's (0.5, 0.25, 0.125). Not the homogeneous family of Sec. 2.2.2; kept as printed.
-    #[default]
+    /// Table 2's (0.5, 0.25, 0.125), as printed. Not the homogeneous family of Sec. 2.2.2
+    /// (α = 0.5 would give α2 = 0, α3 = −0.5), so the finite-time argument of Sec. 2.2.2 does
+    /// not cover it; for |e1| > 1 its feedback |e1|^0.125 is almost a constant, and in the
+    /// paper's 2 m/s currents (d ≈ 50 m/s² while the vehicle crabs) it cannot follow d.
     PaperTable,
-    /// The homogeneous choice of Sec. 2.2.2: α_i = iα − (i − 1), i.e. (α, 2α − 1, 3α − 2).
-    /// All three are positive only for α in (2/3, 1); α = 0.9 gives (0.9, 0.8, 0.7).
+    /// The homogeneous choice of Sec. 2.2.2: α_i = iα − (i − 1), i.e. (α, 2α − 1, 3α − 2),
+    /// with α in (1 − ε, 1). All three are positive only for α in (2/3, 1); α = 0.95 gives
+    /// (0.95, 0.9, 0.85), α = 0.9 (0.9, 0.8, 0.7).
     Homogeneous { alpha: f64 },
+}
+
+impl Default for Exponents {
+    /// Homogeneous with α = 0.95. Measured, FTESO-MPC over the paper's missions (`eddy
+    /// mission`, 2 m/s toward 30°, cross-track RMSE): Table 2's exponents 129 m with 1131
+    /// failed MPC cycles; α = 0.8 8.3 m, 0.9 3.9 m, 0.95 3.6 m (LESO, i.e. α = 1: 1.4 m).
+    /// Toward 120°: α = 0.9 15.9 m, 0.95 6.0 m. Vortex: α = 0.9 3.5 m, 0.95 2.6 m.
+    fn default() -> Self {
+        Exponents::Homogeneous { alpha: 0.95 }
+    }
 }
 
 impl Exponents {
@@ -88,7 +101,7 @@ pub enum ModelVelocity {
     Estimated,
 }
 
-/// Observer settings. `Default` is Table 2 plus the implementation choices measured by
+/// Observer settings. `Default` is Table 2's gains, the homogeneous exponents of Sec. 2.2.2, plus the implementation choices measured by
 /// `tests/tuning.rs` (settling after a disturbance step against ripple under pose noise
 /// σ = 0.05 m; the numbers below come from it).
 #[derive(Clone, Debug, PartialEq)]
@@ -101,7 +114,8 @@ pub struct ObserverConfig {
     /// (4.5, 6.75, 3.375) = (3ω0, 3ω0², ω0³) with ω0 = 1.5: all three poles of the linear
     /// observer at −ω0. Allowed: positive with β1 β2 > β3 (s³ + β1 s² + β2 s + β3 Hurwitz).
     pub beta: [f64; 3],
-    /// The FTESO's exponents. Default: Table 2.
+    /// The FTESO's exponents. Default: homogeneous, α = 0.95 ([`Exponents::default`]); Table 2's
+    /// printed set is [`Exponents::PaperTable`].
     pub exponents: Exponents,
     /// The velocity the nominal model is evaluated at. Default: measured.
     pub model_velocity: ModelVelocity,
@@ -216,10 +230,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn default_is_table_2_and_valid() {
+    fn default_has_table_2_gains_homogeneous_exponents_and_is_valid() {
         let c = ObserverConfig::default();
         assert_eq!(c.beta, [4.5, 6.75, 3.375]);
-        assert_eq!(c.exponents.values(), [0.5, 0.25, 0.125]);
+        assert_eq!(c.exponents, Exponents::Homogeneous { alpha: 0.95 });
+        assert_eq!(Exponents::PaperTable.values(), [0.5, 0.25, 0.125]);
         assert_eq!(c.ts, 0.05);
         assert_eq!(c.validate(), Ok(()));
         assert_eq!(ObserverConfig::from_bandwidth(1.5), c);

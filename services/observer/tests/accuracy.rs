@@ -23,17 +23,12 @@ fn d_hat_matches_the_true_disturbance_in_a_cross_current() {
     // roll step its roll channel needs ≈ 30 s (see `convergence.rs`); the other channels and
     // the other observers meet the band within 10 s.
     let table2_bound = [10.0, 10.0, 10.0, 35.0, 10.0, 10.0];
+    let with = |exponents| ObserverConfig { exponents, ..config(ObserverKind::Fteso) };
     let cases = [
         ("leso", config(ObserverKind::Leso), [10.0; 6]),
-        ("fteso", config(ObserverKind::Fteso), table2_bound),
-        (
-            "fteso α=0.9",
-            ObserverConfig {
-                exponents: Exponents::Homogeneous { alpha: 0.9 },
-                ..config(ObserverKind::Fteso)
-            },
-            [10.0; 6],
-        ),
+        ("fteso (default, α=0.95)", config(ObserverKind::Fteso), [10.0; 6]),
+        ("fteso α=0.9", with(Exponents::Homogeneous { alpha: 0.9 }), [10.0; 6]),
+        ("fteso Table 2", with(Exponents::PaperTable), table2_bound),
     ];
     for (name, config, bound) in cases {
         let out = observe(config, &samples);

@@ -14,11 +14,11 @@ fn report(title: &str, samples: &[Sample], t_step: f64, dofs: &[usize]) -> Vec<(
     println!("\n{title} (settling time per DOF, s)");
     let observers = [
         ("leso".to_string(), config(ObserverKind::Leso)),
-        ("fteso".to_string(), config(ObserverKind::Fteso)),
+        ("fteso α=0.95".to_string(), config(ObserverKind::Fteso)),
         (
-            "fteso α=0.9".to_string(),
+            "fteso Table 2".to_string(),
             ObserverConfig {
-                exponents: Exponents::Homogeneous { alpha: 0.9 },
+                exponents: Exponents::PaperTable,
                 ..config(ObserverKind::Fteso)
             },
         ),

@@ -3,8 +3,8 @@
 //! service processes.
 
 use eddy_mpc::guidance::{Guidance, GuidanceError, Path};
-use eddy_mpc::{Mpc, MpcConfig, PhaseTimes};
-use eddy_observer::{NominalModel, ObserverConfig};
+use eddy_mpc::{CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
+use eddy_observer::{NominalModel, ObserverConfig, ObserverKind};
 use eddy_simulator::{
     ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Remus100, Remus100Params, Sensor,
     SensorNoise, Simulator, State, Vortex,
@@ -14,13 +14,15 @@ use nalgebra::Vector6;
 use crate::controller::ControllerKind;
 use crate::metrics::{Metrics, MetricsSummary};
 use crate::scenario::{CurrentSpec, Scenario};
+use crate::stage::controller::VelocitySource;
 use crate::stage::{ControllerStage, ObserverStage, SimulatorStage};
 use crate::telemetry::TelemetryRow;
 
-/// Nominal guidance speed (m/s). The propeller's roll torque caps level flight near 2.6 m/s
-/// through the water at Table 2's 15° roll limit; 2.2 m/s leaves the MPC room to speed up
-/// against a head current without running into that limit.
-pub const DEFAULT_SPEED: f64 = 2.2;
+/// Nominal guidance speed (m/s) through the water. The propeller's roll torque caps level flight
+/// near 2.6 m/s at Table 2's 15° roll limit (trim roll 15.2° at 2.6 m/s, 14.6° at 2.55), and the
+/// 2 m/s current toward 120° needs about that to finish in the paper's 2500 s: measured with
+/// LESO-MPC, 2.55 m/s takes 2536 s, 2.6 m/s 2411 s (2.2 m/s: ideal 4520 s).
+pub const DEFAULT_SPEED: f64 = 2.6;
 
 /// Everything a mission needs, with the scenario's overrides applied.
 #[derive(Clone, Debug)]
@@ -32,6 +34,8 @@ pub struct MissionConfig {
     pub mpc: MpcConfig,
     /// Nominal guidance speed U (m/s).
     pub speed: f64,
+    /// The ν of the MPC's state x̂. Default measured; the paper's: the observer's ν̂.
+    pub velocity: VelocitySource,
 }
 
 impl MissionConfig {
@@ -41,11 +45,15 @@ impl MissionConfig {
         if let Some(w0) = o.omega0 {
             observer.beta = ObserverConfig::from_bandwidth(w0).beta;
         }
+        if let Some(exponents) = o.fteso_exponents.as_ref().and_then(|e| e.exponents().ok()) {
+            observer.exponents = exponents;
+        }
         let mut mpc = MpcConfig::default();
+        mpc.current.response = observer_response(&observer);
         mpc.n_p = o.n_p.unwrap_or(mpc.n_p);
         mpc.n_c = o.n_c.unwrap_or(mpc.n_c);
         let speed = o.speed_m_s.unwrap_or(DEFAULT_SPEED);
-        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed }
+        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity: VelocitySource::default() }
     }
 
     /// Number of control periods the duration allows.
@@ -57,7 +65,8 @@ impl MissionConfig {
     pub fn guidance(&self) -> Result<Guidance, GuidanceError> {
         let s = &self.scenario;
         let waypoints: Vec<_> = s.waypoints_en.iter().map(|p| (p[0], p[1])).collect();
-        Ok(Guidance::new(Path::from_east_north(&waypoints, s.depth_m)?, self.speed))
+        let params = NominalModel::default().model().params().clone();
+        Ok(Guidance::new(Path::from_east_north(&waypoints, s.depth_m)?, self.speed, &params))
     }
 
     /// The simulator stage: true plant, sensor, field, and its recorder.
@@ -76,12 +85,28 @@ impl MissionConfig {
         ObserverStage::new(self.observer.clone(), generation).map_err(|e| MissionError::Observer(e.to_string()))
     }
 
-    /// The controller stage: guidance and MPC on the nominal model.
+    /// The controller stage: guidance, current estimator and MPC on the nominal model.
     pub fn controller_stage(&self) -> Result<ControllerStage, MissionError> {
         let nominal: Remus100 = NominalModel::default().model().clone();
+        let current = CurrentEstimator::new(nominal.clone(), self.mpc.current.clone(), self.mpc.ts);
         let mpc = Mpc::new(self.mpc.clone(), nominal).map_err(|e| MissionError::Mpc(e.to_string()))?;
-        Ok(ControllerStage::new(self.guidance()?, mpc))
+        Ok(ControllerStage::new(self.guidance()?, current, mpc, self.velocity))
     }
+}
+
+/// How the observer's d̂ follows the true d, for the current estimator: the ESO's gains (the
+/// FTESO's inside Han's linear zone, β_i / δ^(1−α_i)) and its low-pass; none without observer.
+pub fn observer_response(o: &ObserverConfig) -> Option<ObserverResponse> {
+    let gains = match o.kind {
+        ObserverKind::None => return None,
+        ObserverKind::Leso => o.beta,
+        ObserverKind::Fteso if o.delta > 0.0 => {
+            let alpha = o.exponents.values();
+            std::array::from_fn(|i| o.beta[i] / o.delta.powf(1.0 - alpha[i]))
+        }
+        ObserverKind::Fteso => o.beta,
+    };
+    Some(ObserverResponse { gains, lowpass: o.d_hat_lowpass_tau })
 }
 
 /// The current field a scenario names.
@@ -171,3 +196,4 @@ impl Mission {
         Some(CycleRecord { step, row, times: decision.output.times })
     }
 }
+

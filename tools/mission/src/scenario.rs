@@ -4,6 +4,7 @@
 
 use std::f64::consts::PI;
 
+use eddy_observer::Exponents;
 use serde::Deserialize;
 
 use crate::metrics::EnergyConstants;
@@ -20,6 +21,15 @@ pub const PAPER_WAYPOINTS_EN: [[f64; 2]; 9] = [
     [1850.0, 2400.0],
     [1850.0, 2600.0],
 ];
+
+/// The time limit (s) of a built-in scenario: the paper's 2500 s, except for the vortex. There
+/// the current opposes most of the path: at the guidance's 2.6 m/s through the water (the
+/// speed the roll limit allows, see `runner::DEFAULT_SPEED`) flying the polyline with the
+/// ideal crab angle takes 2862 s (2 m/s toward 120°: 2171 s, toward 30°: 832 s), so the
+/// vortex gets 4000 s.
+fn builtin_duration(name: &str) -> f64 {
+    if name == "vortex" { 4000.0 } else { 2500.0 }
+}
 
 /// A closed-loop mission. Every field has the paper's value as its default, so a scenario file
 /// names only what it changes.
@@ -75,7 +85,36 @@ pub struct ControllerOverrides {
     pub n_p: Option<usize>,
     /// MPC control horizon N_c (moves).
     pub n_c: Option<usize>,
+    /// The FTESO's exponents: α of the homogeneous set (α, 2α − 1, 3α − 2), in (2/3, 1), or
+    /// `"table2"` for Table 2's printed (0.5, 0.25, 0.125). Unset: α = 0.95.
+    pub fteso_exponents: Option<FtesoExponents>,
 }
+
+/// `fteso_exponents` as written in a scenario file: a number (α) or a name.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum FtesoExponents {
+    Alpha(f64),
+    Named(String),
+}
+
+impl FtesoExponents {
+    /// The observer's exponents, or why the value is not one.
+    pub fn exponents(&self) -> Result<Exponents, ScenarioError> {
+        match self {
+            FtesoExponents::Alpha(alpha) if *alpha > 2.0 / 3.0 && *alpha < 1.0 => Ok(Exponents::Homogeneous { alpha: *alpha }),
+            FtesoExponents::Named(name) if name == "table2" => Ok(Exponents::PaperTable),
+            FtesoExponents::Alpha(alpha) => Err(invalid("controller.fteso_exponents", *alpha, FTESO_EXPONENTS_ALLOWED)),
+            FtesoExponents::Named(name) => Err(ScenarioError::Invalid {
+                field: "controller.fteso_exponents",
+                value: format!("\"{name}\""),
+                allowed: FTESO_EXPONENTS_ALLOWED,
+            }),
+        }
+    }
+}
+
+const FTESO_EXPONENTS_ALLOWED: &str = "α of the homogeneous set, in (2/3, 1), or \"table2\"";
 
 impl Default for Scenario {
     fn default() -> Self {
@@ -114,7 +153,7 @@ impl Scenario {
             "vortex" => CurrentSpec::Vortex { north_m: 1500.0, east_m: 1200.0, radius_m: 500.0, v_max_m_s: 2.0 },
             _ => return Err(ScenarioError::Unknown(name.into())),
         };
-        Ok(Self { name: name.into(), current, ..Default::default() })
+        Ok(Self { name: name.into(), duration_s: builtin_duration(name), current, ..Default::default() })
     }
 
     /// A built-in scenario by name, or a scenario file by its path (ending in `.toml`).
@@ -215,7 +254,7 @@ impl ControllerOverrides {
         if let Some(v) = self.n_c.filter(|v| !(1..=50).contains(v)) {
             return Err(invalid("controller.n_c", v as f64, "1 to 50"));
         }
-        Ok(())
+        self.fteso_exponents.as_ref().map_or(Ok(()), |e| e.exponents().map(|_| ()))
     }
 }
 
@@ -234,6 +273,37 @@ mod tests {
         assert_eq!(s.waypoints_en.len(), 9);
         assert_eq!(s.start_eta[5], 1.107);
         assert!(Scenario::builtin("current45").is_err());
+    }
+
+    /// Time (s) to fly the scenario's polyline at `speed` through the water with the ideal crab
+    /// angle everywhere (no turns, no dive).
+    fn ideal_time(s: &Scenario, speed: f64) -> f64 {
+        let field = crate::runner::current_field(&s.current);
+        let mut time = 0.0;
+        for w in s.waypoints_en.windows(2) {
+            let (from, to) = (nalgebra::Vector2::new(w[0][1], w[0][0]), nalgebra::Vector2::new(w[1][1], w[1][0]));
+            let length = (to - from).norm();
+            let course = (to[1] - from[1]).atan2(to[0] - from[0]);
+            for k in 0..length.ceil() as usize {
+                let p = from + (to - from) * ((k as f64 + 0.5) / length.ceil());
+                let v = field.velocity(&nalgebra::Vector3::new(p[0], p[1], s.depth_m), 0.0);
+                let ground = eddy_mpc::guidance::crab(course, speed, &nalgebra::Vector2::new(v[0], v[1])).ground_speed;
+                time += length / length.ceil() / ground;
+            }
+        }
+        time
+    }
+
+    #[test]
+    fn the_time_limits_leave_room_over_the_ideal_flight() {
+        let speed = crate::runner::DEFAULT_SPEED;
+        for (name, low, high) in [("current30", 800.0, 860.0), ("current120", 2100.0, 2250.0), ("vortex", 2800.0, 2950.0)] {
+            let s = Scenario::builtin(name).unwrap();
+            let ideal = ideal_time(&s, speed);
+            println!("{name}: ideal {ideal:.0} s at {speed} m/s, limit {} s", s.duration_s);
+            assert!((low..high).contains(&ideal), "{name}: {ideal:.0} s");
+            assert!(s.duration_s > 1.1 * ideal, "{name}: limit {} s, ideal {ideal:.0} s", s.duration_s);
+        }
     }
 
     #[test]
@@ -266,5 +336,16 @@ mod tests {
         assert!(current.contains("current.speed_m_s"), "{current}");
         let kind = Scenario::from_toml("[current]\nkind = \"tidal\"\n").unwrap_err().to_string();
         assert!(kind.contains("tidal"), "{kind}");
+        for bad in ["0.5", "1.0", "\"table3\""] {
+            let e = Scenario::from_toml(&format!("[controller]\nfteso_exponents = {bad}\n")).unwrap_err().to_string();
+            assert!(e.contains("controller.fteso_exponents") && e.contains("table2"), "{e}");
+        }
+    }
+
+    #[test]
+    fn fteso_exponents_take_an_alpha_or_table2() {
+        let exponents = |v: &str| Scenario::from_toml(&format!("[controller]\nfteso_exponents = {v}\n")).unwrap().controller.fteso_exponents.unwrap().exponents().unwrap();
+        assert_eq!(exponents("0.9"), Exponents::Homogeneous { alpha: 0.9 });
+        assert_eq!(exponents("\"table2\""), Exponents::PaperTable);
     }
 }

@@ -1,11 +1,12 @@
 //! Helpers shared by the MPC's integration tests.
 #![allow(dead_code)] // each test binary uses a part of these helpers
 
-use eddy_mpc::{Mpc, MpcConfig, MpcInput, MpcOutput, RefPoint};
+use eddy_mpc::guidance::{Guidance, Path};
+use eddy_mpc::{CurrentEstimation, CurrentEstimator, Mpc, MpcConfig, MpcInput, MpcOutput, RefPoint};
 use eddy_simulator::{
     ActuatorRamp, Actuators, ConstantCurrent, Plant, PlantConfig, Remus100, Remus100Params, State,
 };
-use nalgebra::Vector6;
+use nalgebra::{Vector2, Vector6};
 
 pub const SPEED: f64 = 1.5;
 pub const DEPTH: f64 = 50.0;
@@ -33,19 +34,28 @@ pub fn plant_on_line() -> Plant {
     Plant::new(Remus100Params::default(), PlantConfig::default(), start).with_actuators(cruise)
 }
 
-/// Runs the MPC on the plant in a current for `seconds`, d̂ the plant's true disturbance when
-/// `exact` (zero otherwise). Calls `each` with every output and the plant after its step.
-pub fn closed_loop(mpc: &mut Mpc, current: &ConstantCurrent, exact: bool, seconds: f64, mut each: impl FnMut(&MpcOutput, &Plant)) {
+/// Runs the MPC on the plant in a current for `seconds` along a straight path north through the
+/// origin at `DEPTH`, with the crate's guidance at `SPEED`. When `exact`, d̂ is the plant's true
+/// disturbance and V̂_c the current estimator's (no observer lag) from it; otherwise both are
+/// zero. Calls `each` with every output, the plant after its step and the cross-track error.
+pub fn closed_loop(mpc: &mut Mpc, current: &ConstantCurrent, exact: bool, seconds: f64, mut each: impl FnMut(&MpcOutput, &Plant, f64)) {
     let nominal = nominal();
     let mut plant = plant_on_line();
+    let mut estimator = CurrentEstimator::new(nominal.clone(), CurrentEstimation::default(), plant.config().ts);
+    let path = Path::from_east_north(&[(0.0, 0.0), (0.0, 1e5)], DEPTH).expect("a valid path");
+    let mut guidance = Guidance::new(path, SPEED, &Remus100Params::default());
+    let mut reference = vec![RefPoint::default(); mpc.config().n_p];
     let steps = (seconds / plant.config().ts).round() as usize;
     for _ in 0..steps {
+        let x = *plant.state();
         let d_hat = if exact { plant.disturbance(&nominal, current) } else { Vector6::zeros() };
-        let reference = line_reference(plant.state(), mpc.config());
-        let input = MpcInput { x_hat: *plant.state(), d_hat, actuators: plant.actuators(), reference: &reference };
+        let v_c = estimator.update(&x, &plant.actuators(), &d_hat);
+        let here = guidance.update(&Vector2::new(x.eta[0], x.eta[1]));
+        guidance.fill_reference(&here, x.eta[2], &v_c, mpc.config().pred_dt, &mut reference);
+        let input = MpcInput { x_hat: x, d_hat, current: v_c, actuators: plant.actuators(), reference: &reference };
         let out = mpc.solve(&input);
         plant.step(out.command, current);
-        each(&out, &plant);
+        each(&out, &plant, here.cross_track);
     }
 }
 

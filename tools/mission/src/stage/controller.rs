@@ -1,16 +1,32 @@
 //! The controller stage: Measurement + Estimate → Command (guidance and the adaptive MPC).
 
 use eddy_mpc::guidance::{Guidance, PathPosition};
-use eddy_mpc::{Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
+use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
 use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
 use eddy_simulator::kinematics::nu_from_eta_dot;
 use eddy_simulator::{Actuators, State};
 use nalgebra::{Vector2, Vector6};
 
-/// Guidance and MPC with their reference buffer.
+/// Where the velocity ν of the MPC's state x̂ comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum VelocitySource {
+    /// The measured ν of the Measurement sample (default). The observers' ν̂ lags by seconds
+    /// when d changes fast, and in a 2 m/s current d jumps by 60 m/s² (and 160 rad/s² in roll)
+    /// within seconds of the start at rest: ν̂ is then off by metres per second, radians per
+    /// second in roll. Measured, 300 s, LESO-MPC, 2 m/s toward 30°: with ν̂ 1626 failed cycles,
+    /// RMSE 160 m; with the measured ν none, 9.9 m.
+    #[default]
+    Measured,
+    /// ν̂ = J(z1)⁻¹ z2 of the observer: x̂ = [η_meas, ν̂], the paper's Sec. 2.5.
+    Observer,
+}
+
+/// Guidance, current estimator and MPC with their reference buffer.
 pub struct ControllerStage {
     guidance: Guidance,
+    current: CurrentEstimator,
     mpc: Mpc,
+    velocity: VelocitySource,
     reference: Vec<RefPoint>,
 }
 
@@ -24,9 +40,11 @@ pub struct Decision {
 }
 
 impl ControllerStage {
-    pub fn new(guidance: Guidance, mpc: Mpc) -> Self {
+    /// `current` estimates the water's velocity for the guidance and the prediction; `velocity`
+    /// picks the ν of x̂.
+    pub fn new(guidance: Guidance, current: CurrentEstimator, mpc: Mpc, velocity: VelocitySource) -> Self {
         let reference = vec![RefPoint::default(); mpc.config().n_p];
-        Self { guidance, mpc, reference }
+        Self { guidance, current, mpc, velocity, reference }
     }
 
     pub fn complete(&self) -> bool {
@@ -37,20 +55,21 @@ impl ControllerStage {
         self.mpc.failures()
     }
 
-    /// The command for measurement `m` with the estimate `e` of the same cycle: x̂ = [η_meas, ν̂]
-    /// with ν̂ = J(z1)⁻¹ z2, and d̂ for the prediction (Eq. 11) and the weights (Eqs. 13–14).
+    /// The command for measurement `m` with the estimate `e` of the same cycle: x̂ = [η_meas, ν]
+    /// with ν from `velocity`, d̂ for the current estimate V̂_c, the prediction and the weights
+    /// (Eqs. 13–14), and V̂_c for the guidance's crab angle and the prediction.
     pub fn process(&mut self, m: &Measurement, e: &Estimate) -> Decision {
         let eta = Vector6::from(m.eta);
+        let nu = match self.velocity {
+            VelocitySource::Measured => Vector6::from(m.nu),
+            VelocitySource::Observer => nu_from_eta_dot(&Vector6::from(e.z1), &Vector6::from(e.z2)),
+        };
+        let x_hat = State { eta, nu };
+        let (d_hat, actuators) = (Vector6::from(e.d_hat), Actuators::from_array(m.actuators));
+        let current = self.current.update(&x_hat, &actuators, &d_hat);
         let here = self.guidance.update(&Vector2::new(eta[0], eta[1]));
-        self.guidance.fill_reference(&here, self.mpc.config().pred_dt, &mut self.reference);
-        let nu_hat = nu_from_eta_dot(&Vector6::from(e.z1), &Vector6::from(e.z2));
-        let d_hat = Vector6::from(e.d_hat);
-        let output = self.mpc.solve(&MpcInput {
-            x_hat: State { eta, nu: nu_hat },
-            d_hat,
-            actuators: Actuators::from_array(m.actuators),
-            reference: &self.reference,
-        });
+        self.guidance.fill_reference(&here, eta[2], &current, self.mpc.config().pred_dt, &mut self.reference);
+        let output = self.mpc.solve(&MpcInput { x_hat, d_hat, current, actuators, reference: &self.reference });
         let t = output.times;
         let command = Command {
             header: Header { seq: m.header.seq, sim_time_s: m.header.sim_time_s, stamps: m.header.stamps, generation: e.header.generation, ..Header::default() },

@@ -1,0 +1,45 @@
+//! The first 300 s of the paper's vortex mission with every controller, in this process: the
+//! vehicle dives to the path and follows it, nothing goes non-finite, the actuators stay in
+//! their ranges, the MPC does not fail, and each observer beats the observer-less MPC.
+
+use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
+use eddy_simulator::ActuatorLimits;
+
+const SECONDS: f64 = 300.0;
+
+/// Cross-track RMSE (m) of the first `SECONDS` of the vortex mission, and the depth (m) at the end.
+fn fly(controller: ControllerKind) -> (f64, f64) {
+    let mut scenario = Scenario::builtin("vortex").unwrap();
+    scenario.duration_s = SECONDS;
+    let mut mission = Mission::new(MissionConfig::new(scenario, controller)).unwrap();
+    let limits = ActuatorLimits::default();
+    let mut last_depth = 0.0;
+    while let Some(record) = mission.step() {
+        let r = &record.row;
+        let all = r.eta.iter().chain(&r.nu).chain(&r.d_hat).chain(&r.command);
+        assert!(all.copied().all(f64::is_finite), "{controller}: non-finite at t = {}", r.t);
+        assert!((0.0..=limits.thrust_max).contains(&r.thrust), "{controller}: thrust {} at t = {}", r.thrust, r.t);
+        for fin in [r.delta_s, r.delta_r] {
+            assert!(fin.abs() <= limits.fin_max + 1e-12, "{controller}: fin {fin} at t = {}", r.t);
+        }
+        last_depth = r.eta[2];
+    }
+    let m = mission.metrics();
+    println!("{controller}: RMSE {:.2} m, max |e_y| {:.2} m, depth {last_depth:.1} m", m.rmse_m, m.max_cross_track_m);
+    assert_eq!(mission.mpc_failures(), 0, "{controller}: failed MPC cycles");
+    (m.rmse_m, last_depth)
+}
+
+/// The observers also hold the path's 50 m depth, which the observer-less MPC misses by metres
+/// (its nominal model does not know the vehicle's drift). Measured (this commit), RMSE: mpc
+/// 10.8 m (depth 43.8 m at 300 s), fteso-mpc 0.71 m, leso-mpc 0.71 m (50.0 m).
+#[test]
+fn the_first_300_s_of_the_vortex_mission() {
+    let (without, _) = fly(ControllerKind::Mpc);
+    for controller in [ControllerKind::FtesoMpc, ControllerKind::LesoMpc] {
+        let (rmse, depth) = fly(controller);
+        assert!(rmse < 3.0, "{controller}: RMSE {rmse:.2} m");
+        assert!((depth - 50.0).abs() < 2.0, "{controller}: depth {depth:.1} m at the end");
+        assert!(rmse < without, "{controller}: {rmse:.2} m, without observer {without:.2} m");
+    }
+}
