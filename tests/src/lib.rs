@@ -31,17 +31,19 @@ const REGISTRY: &str = "/tmp/eddy/runs";
 /// The `eddy` binary of this test's profile, built (or found up to date) on first use.
 pub fn eddy() -> &'static Path {
     static EDDY: OnceLock<PathBuf> = OnceLock::new();
-    EDDY.get_or_init(build_eddy)
+    EDDY.get_or_init(|| binary("eddy-cli", "eddy"))
 }
 
-fn build_eddy() -> PathBuf {
+/// Binary `bin` of workspace package `package` for this test's profile, built (or found up to
+/// date) as described above; e.g. a stand-alone service binary (`eddy-mpc-node`, `eddy-mpc`).
+pub fn binary(package: &str, bin: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test binary path");
     let profile_dir = exe.parent().and_then(Path::parent).expect("<target>/<profile>/deps/<test>");
     let target_dir = profile_dir.parent().expect("<target>/<profile>");
     let profile = profile_dir.file_name().and_then(OsStr::to_str).expect("profile directory");
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the workspace");
     let mut cargo = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
-    cargo.args(["build", "--quiet", "-p", "eddy-cli", "--bin", "eddy"]).current_dir(workspace).env("CARGO_TARGET_DIR", target_dir);
+    cargo.args(["build", "--quiet", "-p", package, "--bin", bin]).current_dir(workspace).env("CARGO_TARGET_DIR", target_dir);
     match profile {
         "debug" => {}
         "release" => {
@@ -52,8 +54,8 @@ fn build_eddy() -> PathBuf {
         }
     }
     let status = cargo.status().expect("running cargo build");
-    assert!(status.success(), "cargo build -p eddy-cli failed: {status}");
-    profile_dir.join("eddy")
+    assert!(status.success(), "cargo build -p {package} --bin {bin} failed: {status}");
+    profile_dir.join(bin)
 }
 
 /// One run of the stack in a test, cleaned up on drop.

@@ -2,25 +2,31 @@
 
 use std::process::Command;
 
-use eddy_tests::eddy;
+use std::path::Path;
 
-fn help(args: &[&str]) -> String {
-    let output = Command::new(eddy()).args(args).arg("--help").output().expect("running eddy --help");
-    assert!(output.status.success(), "{args:?} --help: {}", String::from_utf8_lossy(&output.stderr));
+use eddy_tests::{binary, eddy};
+
+fn help(exe: &Path, args: &[&str]) -> String {
+    let output = Command::new(exe).args(args).arg("--help").output().expect("running --help");
+    assert!(output.status.success(), "{} {args:?} --help: {}", exe.display(), String::from_utf8_lossy(&output.stderr));
     String::from_utf8_lossy(&output.stdout).into_owned()
 }
 
 fn assert_codes(args: &[&str], codes: &[&str]) {
-    let text = help(args);
-    let table = text.split_once("Exit codes:").map(|(_, t)| t).unwrap_or_else(|| panic!("eddy {args:?} --help has no exit codes:\n{text}"));
+    assert_codes_of(eddy(), args, codes);
+}
+
+fn assert_codes_of(exe: &Path, args: &[&str], codes: &[&str]) {
+    let text = help(exe, args);
+    let table = text.split_once("Exit codes:").map(|(_, t)| t).unwrap_or_else(|| panic!("{} {args:?} --help has no exit codes:\n{text}", exe.display()));
     for code in codes {
-        assert!(table.lines().any(|l| l.trim_start().starts_with(&format!("{code}  "))), "eddy {args:?} --help lacks exit code {code}:\n{table}");
+        assert!(table.lines().any(|l| l.trim_start().starts_with(&format!("{code}  "))), "{} {args:?} --help lacks exit code {code}:\n{table}", exe.display());
     }
 }
 
 #[test]
 fn the_cli_verbs_list_their_exit_codes() {
-    for verb in [&[][..], &["up"], &["status"], &["down"], &["swap-observer"], &["latency"], &["mission"], &["maneuver"], &["compare"]] {
+    for verb in [&[][..], &["up"], &["status"], &["down"], &["swap-observer"], &["latency"], &["latency", "report"], &["mission"], &["maneuver"], &["compare"]] {
         assert_codes(verb, &["0", "1", "2", "3", "4", "5"]);
     }
 }
@@ -29,5 +35,12 @@ fn the_cli_verbs_list_their_exit_codes() {
 fn the_nodes_list_their_exit_codes() {
     for node in [&["node"][..], &["node", "simulator"], &["node", "observer"], &["node", "mpc"]] {
         assert_codes(node, &["0", "1", "2", "4", "5", "6"]);
+    }
+}
+
+#[test]
+fn the_stand_alone_service_binaries_list_their_exit_codes() {
+    for (package, bin) in [("eddy-simulator-node", "eddy-simulator"), ("eddy-observer-node", "eddy-observer"), ("eddy-mpc-node", "eddy-mpc")] {
+        assert_codes_of(&binary(package, bin), &[], &["0", "1", "2", "4", "5", "6"]);
     }
 }

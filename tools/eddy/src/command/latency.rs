@@ -71,6 +71,7 @@ enum Saved {
 }
 
 #[derive(Debug, clap::Args)]
+#[command(after_long_help = exit::HELP)]
 struct ReportArgs {
     /// The directory `eddy latency` wrote its report into
     dir: PathBuf,
