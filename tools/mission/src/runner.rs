@@ -16,6 +16,7 @@ use crate::metrics::{Metrics, MetricsSummary};
 use crate::scenario::{CurrentSpec, Scenario};
 use crate::stage::controller::VelocitySource;
 use crate::stage::{ControllerStage, ObserverStage, SimulatorStage};
+use crate::swap::{Observers, SwapEvent, SwapPlan};
 use crate::telemetry::TelemetryRow;
 
 /// Nominal guidance speed (m/s) through the water. The propeller's roll torque caps level flight
@@ -145,16 +146,26 @@ pub struct CycleRecord {
 pub struct Mission {
     config: MissionConfig,
     sim: SimulatorStage,
-    observer: ObserverStage,
+    observers: Observers,
     controller: ControllerStage,
 }
 
 impl Mission {
     pub fn new(config: MissionConfig) -> Result<Self, MissionError> {
         let sim = config.simulator_stage()?;
-        let observer = config.observer_stage(1)?;
+        let observers = Observers::new(config.observer.clone(), config.observer_stage(1)?);
         let controller = config.controller_stage()?;
-        Ok(Self { config, sim, observer, controller })
+        Ok(Self { config, sim, observers, controller })
+    }
+
+    /// Swaps the observer as `plan` says, with the stack's hand-over (see [`crate::swap`]).
+    pub fn schedule_swaps(&mut self, plan: &SwapPlan) {
+        self.observers.schedule(plan, self.config.plant.ts);
+    }
+
+    /// What the swaps so far came to.
+    pub fn swap_events(&self) -> &[SwapEvent] {
+        self.observers.events()
     }
 
     pub fn config(&self) -> &MissionConfig {
@@ -190,7 +201,7 @@ impl Mission {
         }
         let step = self.sim.step_count();
         let measurement = self.sim.measure();
-        let estimate = self.observer.process(&measurement);
+        let estimate = self.observers.process(&measurement);
         let decision = self.controller.process(&measurement, &estimate);
         let row = self.sim.apply(&decision.command, 0);
         Some(CycleRecord { step, row, times: decision.output.times })

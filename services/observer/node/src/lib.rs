@@ -131,18 +131,17 @@ fn run(args: &Args) -> Result<(), Fault> {
         waited: 0,
         rejected: 0,
     };
-    // The estimate ports first: a swap's announcement goes out before this observer
-    // subscribes to the measurements, so in lockstep the MPC has it before the first cycle
-    // this observer sees (the simulator waits for that subscription).
+    // Every port before a swap's announcement: in lockstep the simulator waits for it before
+    // the swap's first cycle, which this observer then receives, and the MPC has it by then.
     let mut estimates = transport.outbox::<Estimate>(&settings).map_err(Fault::transport)?;
     let mut predecessors = transport.inbox::<Estimate>(&settings).map_err(Fault::transport)?;
+    let mut measurements = transport.inbox::<Measurement>(&settings).map_err(Fault::transport)?;
     match saved {
         Some((e, Some(at))) => node.start_from(&e, &at)?,
         Some((e, None)) => node.offer_predecessor(&e),
         None => {}
     }
     node.announce(&mut estimates)?;
-    let mut measurements = transport.inbox::<Measurement>(&settings).map_err(Fault::transport)?;
     let waiter = Waiter::new().map_err(Fault::transport)?;
     while !shutdown.requested() {
         measurements.update_connections().map_err(Fault::transport)?;

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use eddy_ipc::{Inbox, Outbox, StackSettings, Waiter};
 use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
-use eddy_shared_types::{monotonic_ns, Command, Cycle, Measurement};
+use eddy_shared_types::{monotonic_ns, Command, Cycle, Estimate, Measurement};
 
 use recorder::{Recorder, RunSummary};
 
@@ -49,8 +49,8 @@ pub struct Args {
     #[arg(long, default_value_t = 20.0)]
     pub startup_timeout_s: f64,
     /// Lockstep: a scripted observer swap's first cycle; before it, wait (up to
-    /// --startup-timeout-s) for one more measurement subscriber, the new observer, so that it
-    /// sees every cycle from this one on (repeatable)
+    /// --startup-timeout-s) for the new observer's announcement (it subscribes to the
+    /// measurements first), so that it sees every cycle from this one on (repeatable)
     #[arg(long, value_name = "K")]
     pub swap_step: Vec<u64>,
 }
@@ -63,6 +63,8 @@ struct Ports {
     measurements: Outbox<Measurement>,
     commands: Inbox<Command>,
     cycles: Outbox<Cycle>,
+    /// Lockstep with scripted swaps: the estimates, for the new observers' announcements.
+    announcements: Option<Inbox<Estimate>>,
     waiter: Waiter,
 }
 
@@ -76,6 +78,10 @@ fn run(args: &Args) -> Result<(), Fault> {
         measurements: transport.outbox(&settings).map_err(Fault::transport)?,
         commands: transport.inbox(&settings).map_err(Fault::transport)?,
         cycles: transport.outbox(&settings).map_err(Fault::transport)?,
+        announcements: match (args.node.mode, args.swap_step.is_empty()) {
+            (ClockMode::Lockstep, false) => Some(transport.inbox(&settings).map_err(Fault::transport)?),
+            _ => None,
+        },
         waiter: Waiter::new().map_err(Fault::transport)?,
     };
     let mut recorder = Recorder::create(&args.out, args.node.mode)?;
@@ -88,7 +94,7 @@ fn run(args: &Args) -> Result<(), Fault> {
         if args.node.mode == ClockMode::Realtime {
             sleep_until(epoch + ts * k as u32);
         } else if args.swap_step.contains(&k) {
-            await_swap(&ports, args, k, &shutdown);
+            await_swap(&mut ports, args, k, &shutdown)?;
         }
         let mut m = stage.measure();
         m.header.stamps.measurement_published_ns = monotonic_ns();
@@ -139,17 +145,23 @@ fn wait_for_peers(ports: &Ports, args: &Args, shutdown: &Shutdown) -> Result<(),
     Ok(())
 }
 
-/// Waits until the new observer of the swap at cycle `k` subscribes, or gives up after
-/// `--startup-timeout-s` (the supervisor then reports the swap abandoned).
-fn await_swap(ports: &Ports, args: &Args, k: u64, shutdown: &Shutdown) {
+/// Waits until the new observer of the swap at cycle `k` announces the cycle it takes over at
+/// (after `k`), or gives up after `--startup-timeout-s` (the supervisor then reports the swap
+/// abandoned).
+fn await_swap(ports: &mut Ports, args: &Args, k: u64, shutdown: &Shutdown) -> Result<(), Fault> {
+    let Some(inbox) = ports.announcements.as_mut() else { return Ok(()) };
     let until = Instant::now() + Duration::from_secs_f64(args.startup_timeout_s);
-    while ports.measurements.subscribers() <= args.subscribers && !shutdown.requested() {
+    let mut announced = false;
+    while !announced && !shutdown.requested() {
         if Instant::now() > until {
-            eprintln!("simulator: no new observer subscribed for the swap at cycle {k}; flying on");
-            return;
+            eprintln!("simulator: no new observer announced itself for the swap at cycle {k}; flying on");
+            break;
         }
+        inbox.update_connections().map_err(Fault::transport)?;
+        inbox.drain(|e| announced |= e.flags & Estimate::TAKEOVER != 0 && e.header.seq >= k).map_err(Fault::transport)?;
         std::thread::sleep(Duration::from_millis(1));
     }
+    Ok(())
 }
 
 /// Command k if it arrives, valid, before `deadline`. Commands of other cycles are dropped and

@@ -2,6 +2,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
+use eddy_mission::swap::SwapPlan;
 use eddy_mission::{ControllerKind, MissionConfig, Scenario};
 use indicatif::MultiProgress;
 
@@ -85,7 +86,7 @@ fn fly_all(jobs: Vec<(MissionConfig, PathBuf)>, quiet: bool) -> Result<Vec<Missi
                 let Some((i, (config, dir))) = queue.lock().expect("queue").pop() else { break };
                 let label = format!("{} {}", config.scenario.name, config.controller);
                 let bar = bars.add(progress_bar(&label, quiet));
-                let outcome = fly(config, &bar).and_then(|log| log.write(&dir).map(|()| log).map_err(Failure::from));
+                let outcome = fly(config, &SwapPlan::default(), &bar).and_then(|log| log.write(&dir).map(|()| log).map_err(Failure::from));
                 results.lock().expect("results").push((i, outcome));
             });
         }

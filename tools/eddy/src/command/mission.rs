@@ -1,6 +1,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use eddy_mission::swap::{SwapAt, SwapEvent, SwapPlan, DEFAULT_SHADOW_CYCLES};
 use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -14,6 +15,10 @@ use crate::report::{self, MissionLog};
 /// one control period of 0.05 s at a time, until the vehicle passes the last waypoint or the
 /// duration limit is reached. The same command twice writes byte-identical timeseries.csv
 /// and metrics.json (apart from its solve_ms wall-clock figures).
+///
+/// --swap-at switches the observer at a simulated time as `eddy up --swap-at` does, with the
+/// same hand-over: the new observer resumes from the last estimate, runs in shadow for
+/// --shadow-cycles cycles, then takes over (re-aligned with the old one's last estimate).
 ///
 /// Scenarios: current30, current120 (2 m/s toward 30° / 120°), vortex (Eq. 20), or a TOML
 /// file (see the README) that sets waypoints, depth, start pose, current, duration, sensor
@@ -50,6 +55,13 @@ pub struct MissionArgs {
     /// No progress bar
     #[arg(long)]
     quiet: bool,
+    /// Swap the observer at simulated time SECONDS to KIND (fteso, leso, none), e.g. 20:leso;
+    /// repeatable
+    #[arg(long, value_name = "SECONDS:KIND")]
+    swap_at: Vec<SwapAt>,
+    /// Cycles each swap's new observer runs in shadow before it takes over, 1 … 100
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_SHADOW_CYCLES)]
+    shadow_cycles: u64,
 }
 
 /// Loads a built-in scenario by name or a scenario file by path, with `duration` applied.
@@ -62,12 +74,14 @@ pub fn load_scenario(name: &str, duration: Option<f64>) -> Result<Scenario, Fail
     Ok(scenario)
 }
 
-/// Flies `config` to the end, reporting progress to `bar`.
-pub fn fly(config: MissionConfig, bar: &ProgressBar) -> Result<MissionLog, Failure> {
+/// Flies `config` with the observer swaps of `swaps` to the end, reporting progress to `bar`.
+pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result<MissionLog, Failure> {
     let waypoints_en = config.scenario.waypoints_en.clone();
     let depth = config.scenario.depth_m;
     let (scenario, controller) = (config.scenario.name.clone(), config.controller.to_string());
+    swaps.check(config.plant.ts).map_err(|e| Failure::usage(anyhow::anyhow!("--swap-at: {e}")))?;
     let mut mission = Mission::new(config).map_err(|e| Failure::usage(e.into()))?;
+    mission.schedule_swaps(swaps);
     bar.set_length(mission.max_steps());
     let (mut rows, mut timing) = (Vec::new(), Vec::new());
     while let Some(record) = mission.step() {
@@ -81,6 +95,12 @@ pub fn fly(config: MissionConfig, bar: &ProgressBar) -> Result<MissionLog, Failu
         }
     }
     bar.finish_and_clear();
+    for event in mission.swap_events() {
+        match event {
+            SwapEvent::TookOver { seq, generation, kind } => eprintln!("eddy mission: swap to {kind}: generation {generation} took over at cycle {seq}"),
+            SwapEvent::Abandoned { seq, kind, why } => eprintln!("eddy mission: swap to {kind} at cycle {seq} abandoned: {why}"),
+        }
+    }
     Ok(MissionLog {
         scenario,
         controller,
@@ -119,7 +139,8 @@ pub fn run(args: &MissionArgs) -> Result<(), Failure> {
     output::prepare_dir(&dir, "timeseries.csv", args.force)?;
     let started = Instant::now();
     let label = format!("{} {}", scenario.name, args.controller);
-    let log = fly(MissionConfig::new(scenario, args.controller), &progress_bar(&label, args.quiet))?;
+    let swaps = SwapPlan { at: args.swap_at.clone(), shadow_cycles: args.shadow_cycles };
+    let log = fly(MissionConfig::new(scenario, args.controller), &swaps, &progress_bar(&label, args.quiet))?;
     log.write(&dir)?;
     print_summary(&log, &dir, started.elapsed().as_secs_f64());
     Ok(())

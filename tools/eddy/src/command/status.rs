@@ -6,7 +6,7 @@ use crate::exit::{self, Failure};
 use crate::supervisor::control::{self, Request, Status};
 use crate::supervisor::registry;
 
-/// Show a running stack: its processes with pids and restarts, the cycle count and the mode.
+/// Show a running stack: processes with pids and restarts, cycle count, mode, observer swaps.
 ///
 /// Asks the supervisor (`eddy up`) of a live run over its control socket,
 /// /tmp/eddy/runs/<run>/control.sock. Without --run it asks the only live run; with several
@@ -45,6 +45,9 @@ fn render(s: &Status) -> String {
         let pid = p.pid.map_or_else(|| "-".to_owned(), |p| p.to_string());
         let generation = p.generation.map(|g| format!(" (generation {g})")).unwrap_or_default();
         let _ = writeln!(text, "  {:<10} {pid:>8} {:>8}  {}{generation}", p.role, p.restarts, p.state);
+    }
+    for (i, swap) in s.swaps.iter().enumerate() {
+        let _ = writeln!(text, "  swap {i} to {}: {}; {}", swap.kind, swap.state, swap.detail);
     }
     text
 }

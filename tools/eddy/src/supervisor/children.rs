@@ -117,6 +117,12 @@ impl Children {
         (p.generation, p.kind, matches!(p.state, State::Running))
     }
 
+    /// Whether no swap's observer is starting or leaving: the next swap may begin (a new
+    /// observer takes subscriber slots an old one may still hold).
+    pub fn swap_settled(&self) -> bool {
+        self.incoming.is_none() && self.retiring.is_empty()
+    }
+
     /// Starts a swap's new observer of `kind` under the next generation; returns it.
     pub fn begin_swap(&mut self, plan: &Plan, kind: ObserverKind, shadow: &Shadow) -> anyhow::Result<u32> {
         let observer = self.processes.iter().find(|p| p.role == Role::Observer).expect("the stack has an observer");

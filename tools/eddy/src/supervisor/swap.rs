@@ -127,6 +127,9 @@ impl Swaps {
     }
 
     fn start_due(&mut self, plan: &Plan, children: &mut Children, watch: &Watch) {
+        if !children.swap_settled() {
+            return; // the last swap's old observer is still on its way out
+        }
         let (generation, _, _) = children.observer();
         if let Some(request) = self.requested.pop_front() {
             return self.begin(plan, children, request, None);
