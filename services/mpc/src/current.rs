@@ -47,19 +47,22 @@ pub struct CurrentEstimation {
     pub regularisation: f64,
     /// Largest speed (m/s) the estimate may take. Default 5 (the scenarios' limit).
     pub max_speed: f64,
-    /// Largest change of the estimate (m/s per s). Default 0.2: 2 m/s is reached 10 s after the
+    /// Largest change of the estimate (m/s per s). Default 0.05: 2 m/s is reached 40 s after the
     /// start (while the vehicle dives), and a d̂ that no current explains (an observer far from
-    /// convergence, a sharp turn) moves the estimate by at most 0.01 m/s per cycle. The vortex's
-    /// current changes by < 0.05 m/s per s along the path.
+    /// convergence, a sharp turn) moves the estimate by at most 2.5 mm/s per cycle; the vortex's
+    /// current changes by < 0.05 m/s per s along the path. Measured, FTESO-MPC, full missions
+    /// (30° / 120° / vortex, RMSE and time): 0.05: 4.8 m in 882 s / 9.4 m in 2495 s / 2.0 m in
+    /// 3406 s; 0.2: 3.6 m in 929 s / 5.8 m, not done in 3000 s (the vehicle weaves ±1 rad in
+    /// heading) / 2.6 m, not done in 3600 s.
     pub max_rate: f64,
     /// How the observer's d̂ follows the true d; `None`: without lag (an exact d̂).
     pub response: Option<ObserverResponse>,
 }
 
 impl Default for CurrentEstimation {
-    /// μ = 2, 5 m/s, 0.2 m/s², no lag: set `response` to the observer's that feeds d̂.
+    /// μ = 2, 5 m/s, 0.05 m/s², no lag: set `response` to the observer's that feeds d̂.
     fn default() -> Self {
-        Self { regularisation: 2.0, max_speed: 5.0, max_rate: 0.2, response: None }
+        Self { regularisation: 2.0, max_speed: 5.0, max_rate: 0.05, response: None }
     }
 }
 
@@ -170,7 +173,7 @@ mod tests {
             let truth = current.velocity(&Vector3::zeros(), 0.0);
             for (psi, sway) in [(1.107, 0.2), (-2.5, -0.1)] {
                 let plant = plant_in(&current, psi, 2.2, sway);
-                let last = *estimates(&plant, &current, 400).last().unwrap();
+                let last = *estimates(&plant, &current, 1200).last().unwrap();
                 let error = (last - truth).norm();
                 assert!(error < 0.01, "current {speed} m/s toward {direction}°, ψ {psi}: error {error} m/s");
             }
@@ -178,20 +181,21 @@ mod tests {
     }
 
     /// With sway at zero relative velocity, the sway direction still converges (lift term
-    /// Y_uv u_r v_r), the surge direction more slowly; the rate limit (0.2 m/s per s) lets 2 m/s
-    /// be reached no sooner than after 10 s.
+    /// Y_uv u_r v_r), the surge direction more slowly; the rate limit (0.05 m/s per s) lets
+    /// 2 m/s be reached no sooner than after 40 s.
     #[test]
     fn converges_within_seconds_in_straight_flight() {
         let current = ConstantCurrent { speed: 2.0, direction: 1.0 };
         let truth = current.velocity(&Vector3::zeros(), 0.0);
         let plant = plant_in(&current, 0.3, 2.2, 0.0);
-        let all = estimates(&plant, &current, 600);
+        let all = estimates(&plant, &current, 1200);
         let error = |k: usize| (all[k] - truth).norm();
-        println!("error after 10 s {:.3}, 15 s {:.3}, 20 s {:.4}, 30 s {:.5} m/s", error(199), error(299), error(399), error(599));
-        assert!(error(399) < 0.05, "after 20 s: {}", error(399));
-        assert!(error(599) < 0.01, "after 30 s: {}", error(599));
-        for k in 1..600 {
-            assert!((all[k] - all[k - 1]).norm() <= 0.2 * 0.05 + 1e-12, "cycle {k}: faster than the rate limit");
+        println!("error after 40 s {:.3}, 50 s {:.4}, 60 s {:.5} m/s", error(799), error(999), error(1199));
+        assert!(error(999) < 0.05, "after 50 s: {}", error(999));
+        assert!(error(1199) < 0.01, "after 60 s: {}", error(1199));
+        let step = CurrentEstimation::default().max_rate * 0.05;
+        for k in 1..1200 {
+            assert!((all[k] - all[k - 1]).norm() <= step + 1e-12, "cycle {k}: faster than the rate limit");
         }
     }
 

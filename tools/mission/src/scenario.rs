@@ -22,13 +22,18 @@ pub const PAPER_WAYPOINTS_EN: [[f64; 2]; 9] = [
     [1850.0, 2600.0],
 ];
 
-/// The time limit (s) of a built-in scenario: the paper's 2500 s, except for the vortex. There
-/// the current opposes most of the path: at the guidance's 2.6 m/s through the water (the
-/// speed the roll limit allows, see `runner::DEFAULT_SPEED`) flying the polyline with the
-/// ideal crab angle takes 2862 s (2 m/s toward 120°: 2171 s, toward 30°: 832 s), so the
-/// vortex gets 4000 s.
+/// The time limit (s) of a built-in scenario: the paper's 2500 s, raised where the current
+/// opposes the path. At the guidance's 2.6 m/s through the water (the speed the roll limit
+/// allows, see `runner::DEFAULT_SPEED`), flying the polyline with the ideal crab angle takes
+/// 832 s toward 30°, 2171 s toward 120° and 2862 s in the vortex (test below). The closed loop
+/// needs 10–20 % more (the dive, the turns, the crab angle settling): measured toward 120°
+/// 2438–2500+ s, in the vortex 3334–3406 s. So 3000 s toward 120° and 4000 s in the vortex.
 fn builtin_duration(name: &str) -> f64 {
-    if name == "vortex" { 4000.0 } else { 2500.0 }
+    match name {
+        "current120" => 3000.0,
+        "vortex" => 4000.0,
+        _ => 2500.0,
+    }
 }
 
 /// A closed-loop mission. Every field has the paper's value as its default, so a scenario file
