@@ -32,15 +32,18 @@ fn json(run: &Run, name: &str) -> Value {
     serde_json::from_str(&fs::read_to_string(run.out().join(name)).expect(name)).expect("JSON")
 }
 
-/// The rows where the observer generation changes, after the first.
+/// The rows where the observer generation changes (not from 0: a first cycle flown by the
+/// failsafe carries no generation).
 fn hand_overs(rows: &[TelemetryRow]) -> Vec<usize> {
-    (1..rows.len()).filter(|&i| rows[i].generation != rows[i - 1].generation).collect()
+    (1..rows.len()).filter(|&i| rows[i - 1].generation > 0 && rows[i].generation != rows[i - 1].generation).collect()
 }
 
-/// Per DOF: the largest |Δd̂| between consecutive rows that are not a hand-over.
+/// Per DOF: the largest |Δd̂| between consecutive rows flown normally (not a hand-over, no
+/// failsafe or fallback on either side, after the first second's convergence).
 fn ordinary_steps(rows: &[TelemetryRow], swaps: &[usize]) -> [f64; 6] {
     let mut max = [0.0_f64; 6];
-    for i in (1..rows.len()).filter(|i| !swaps.contains(i)) {
+    let normal = |i: usize| i >= 20 && !swaps.contains(&i) && rows[i].flags == 0 && rows[i - 1].flags == 0;
+    for i in (1..rows.len()).filter(|&i| normal(i)) {
         for (j, m) in max.iter_mut().enumerate() {
             *m = m.max((rows[i].d_hat[j] - rows[i - 1].d_hat[j]).abs());
         }

@@ -14,7 +14,7 @@ use hdrhistogram::Histogram;
 
 use crate::sequence::{Arrival, SeqAccount};
 use crate::stage::{reach, Stage};
-use crate::swap::{SwapWindow, SwapWindows};
+use crate::swap::{Closed, SwapWindow, SwapWindows};
 
 /// Lowest discernible value of the histograms: 1 µs, in ns.
 pub const LOWEST_NS: u64 = 1_000;
@@ -219,13 +219,14 @@ impl Recorder {
                 histogram.saturating_record(ns);
             }
         }
-        let Some((ns, stage)) = reach(&stamps) else { return };
-        let cycle = WorstCycle { seq: c.header.seq, sim_time_s: c.header.sim_time_s, stage, ns, missed: self.missed(c) };
+        let missed = self.missed(c);
+        let measured = reach(&stamps).map(|(ns, stage)| WorstCycle { seq: c.header.seq, sim_time_s: c.header.sim_time_s, stage, ns, missed });
+        self.swaps.cycle(Closed { seq: c.header.seq, missed, measured }, c.header.generation, c.header.sim_time_s);
+        let Some(cycle) = measured else { return };
         let worst = &mut self.recording.worst;
         if worst.is_none_or(|w| (cycle.missed, cycle.ns) > (w.missed, w.ns)) {
             *worst = Some(cycle);
         }
-        self.swaps.cycle(cycle, c.header.generation);
     }
 }
 

@@ -29,13 +29,22 @@ pub struct SwapWindow {
     pub worst: Option<WorstCycle>,
 }
 
+/// A closed cycle as a window sees it: its `seq`, whether it missed its deadline, and its
+/// measured length if it has one (a cycle without a command has none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Closed {
+    pub seq: u64,
+    pub missed: bool,
+    pub measured: Option<WorstCycle>,
+}
+
 impl SwapWindow {
-    fn add(&mut self, c: &WorstCycle) {
+    fn add(&mut self, c: &Closed) {
         if (self.first..=self.last).contains(&c.seq) {
             self.cycles += 1;
             self.misses += u64::from(c.missed);
-            if self.worst.is_none_or(|w| (c.missed, c.ns) > (w.missed, w.ns)) {
-                self.worst = Some(*c);
+            if let Some(m) = c.measured.filter(|m| self.worst.is_none_or(|w| (m.missed, m.ns) > (w.missed, w.ns))) {
+                self.worst = Some(m);
             }
         }
     }
@@ -46,17 +55,17 @@ impl SwapWindow {
 pub struct SwapWindows {
     generation: u32,
     /// The last [`BEFORE`] closed cycles, for the window of a hand-over found later.
-    recent: VecDeque<WorstCycle>,
+    recent: VecDeque<Closed>,
     windows: Vec<SwapWindow>,
 }
 
 impl SwapWindows {
-    /// A closed cycle: its measured length as a [`WorstCycle`], and the generation of the
-    /// observer its command used (0: no command, which says nothing about the generation).
-    pub fn cycle(&mut self, c: WorstCycle, generation: u32) {
+    /// A closed cycle, and the generation of the observer its command used (0: no command,
+    /// which says nothing about the generation).
+    pub fn cycle(&mut self, c: Closed, generation: u32, sim_time_s: f64) {
         if generation > self.generation {
             if self.generation > 0 {
-                self.open(&c, generation);
+                self.open(c.seq, sim_time_s, generation);
             }
             self.generation = generation;
         }
@@ -69,14 +78,14 @@ impl SwapWindows {
         self.recent.push_back(c);
     }
 
-    fn open(&mut self, c: &WorstCycle, generation: u32) {
+    fn open(&mut self, seq: u64, sim_time_s: f64, generation: u32) {
         let mut w = SwapWindow {
-            seq: c.seq,
-            sim_time_s: c.sim_time_s,
+            seq,
+            sim_time_s,
             from_generation: self.generation,
             to_generation: generation,
-            first: c.seq.saturating_sub(BEFORE),
-            last: c.seq + AFTER,
+            first: seq.saturating_sub(BEFORE),
+            last: seq + AFTER,
             cycles: 0,
             misses: 0,
             worst: None,
@@ -97,8 +106,9 @@ mod tests {
     use super::*;
     use crate::Stage;
 
-    fn cycle(seq: u64, us: u64) -> WorstCycle {
-        WorstCycle { seq, sim_time_s: seq as f64 * 0.05, stage: Stage::Cycle, ns: us * 1000, missed: false }
+    fn cycle(seq: u64, us: u64) -> Closed {
+        let measured = (us > 0).then_some(WorstCycle { seq, sim_time_s: seq as f64 * 0.05, stage: Stage::Cycle, ns: us * 1000, missed: false });
+        Closed { seq, missed: us == 0, measured }
     }
 
     #[test]
@@ -110,15 +120,16 @@ mod tests {
                 50 => 900,  // before the first window
                 90 => 800,  // inside it, before the hand-over
                 215 => 700, // inside the second, after the hand-over
+                190 | 210 => 0, // without a command: missed
                 _ => 100,
             };
-            windows.cycle(cycle(seq, us), if seq == 150 { 0 } else { generation });
+            windows.cycle(cycle(seq, us), if seq == 150 { 0 } else { generation }, seq as f64 * 0.05);
         }
         let w = windows.finish();
         assert_eq!(w.len(), 2);
         assert_eq!((w[0].seq, w[0].from_generation, w[0].to_generation, w[0].first, w[0].last), (100, 1, 2, 60, 120));
         assert_eq!(w[0].cycles, 61);
         assert_eq!(w[0].worst.map(|c| c.seq), Some(90));
-        assert_eq!((w[1].seq, w[1].to_generation, w[1].worst.map(|c| c.seq)), (200, 3, Some(215)));
+        assert_eq!((w[1].seq, w[1].to_generation, w[1].worst.map(|c| c.seq), w[1].misses, w[1].cycles), (200, 3, Some(215), 2, 61));
     }
 }
