@@ -84,6 +84,23 @@ impl Estimate {
         self.flags & Self::SHADOW == 0
     }
 
+    /// Whether this estimate is unusable: `Sample::validate` fails with every finite value of the
+    /// observer's state (z1, z2, z3, d̂ and its filter) taken as in range. Those plausibility
+    /// ranges are not applied: a finite estimate out of them is not corrupt but an observer that
+    /// has diverged, and what the controller makes of that is the controller's choice, the same
+    /// in the stack as in the in-process `eddy mission` (which the stack equals in lockstep). It
+    /// happens: in current30 at 1.7 s the FTESO roll rate z2[3] is 102.7 rad/s, beyond the
+    /// validation's 100.
+    pub fn malformed(&self) -> bool {
+        let mut probe = *self;
+        for v in probe.z1.iter_mut().chain(&mut probe.z2).chain(&mut probe.z3).chain(&mut probe.d_hat).chain(&mut probe.d_hat_filter) {
+            if v.is_finite() {
+                *v = 0.0;
+            }
+        }
+        probe.validate().is_err()
+    }
+
     /// The observer that produced this estimate.
     pub fn observer_kind(&self) -> Result<ObserverKind, SampleError> {
         ObserverKind::try_from(self.kind)
@@ -114,6 +131,25 @@ mod tests {
     use super::*;
     use crate::test_util::{assert_rejects_bad_values, assert_rejects_foreign_version};
     use core::mem::offset_of;
+
+    #[test]
+    fn a_diverged_estimate_is_not_malformed_a_corrupt_one_is() {
+        let e = Estimate { z2: [0.0, 0.0, 0.0, 103.0, 0.0, 0.0], z3: [2e3; 6], ..Estimate::default() };
+        assert!(e.validate().is_err() && !e.malformed());
+        for bad in [
+            Estimate { z3: [f64::NAN; 6], ..e },
+            Estimate { d_hat_filter: [0.0, 0.0, 0.0, 0.0, 0.0, f64::NEG_INFINITY], ..e },
+            Estimate { kind: 99, ..e },
+            Estimate { flags: 1 << 20, ..e },
+        ] {
+            assert!(bad.malformed(), "{bad:?}");
+        }
+        let mut foreign = e;
+        foreign.header.layout_version += 1;
+        let mut timeless = e;
+        timeless.header.sim_time_s = -1.0;
+        assert!(foreign.malformed() && timeless.malformed());
+    }
 
     fn good() -> Estimate {
         Estimate {

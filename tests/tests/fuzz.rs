@@ -284,7 +284,7 @@ fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
         0 => e.z1[bits.below(6)] = f64::NAN,
         1 => e.d_hat[bits.below(6)] = bits.sign() * f64::INFINITY,
         // A time before the start or beyond 1e9 s (the state's own ranges are not applied: a
-        // finite state out of them is an observer that diverged, see `eddy_mpc_node::malformed`).
+        // finite state out of them is an observer that diverged, see `Estimate::malformed`).
         2 => e.header.sim_time_s = if bits.next() % 2 == 0 { -0.05 } else { 2e9 },
         3 => e.header.layout_version = LAYOUT_VERSION.wrapping_add(1 + (bits.next() % 1000) as u32),
         4 => e.kind = 3 + (bits.next() % 1000) as u32,

@@ -11,7 +11,7 @@
 //!
 //! Every input is screened before it is used: a measurement that fails `Sample::validate`
 //! (NaN, Inf, outside the physical bounds, a foreign layout, unknown flags) is refused as
-//! invalid, and so is an estimate that is [`malformed`] (NaN, Inf, a foreign layout, an
+//! invalid, and so is an estimate that is [`Estimate::malformed`] (NaN, Inf, a foreign layout, an
 //! unknown kind or flag, an implausible header); a measurement of a finished cycle, or an
 //! estimate of a finished cycle or of an older generation, as old. Both are counted and the
 //! counts printed when the MPC exits ([`Refused`]); a refused sample changes nothing, the
@@ -136,7 +136,7 @@ impl Cycle {
     }
 
     fn offer_estimate(&mut self, e: &Estimate) {
-        if malformed(e) {
+        if e.malformed() {
             self.refused.invalid_estimates += 1;
             return;
         }
@@ -187,23 +187,6 @@ impl Cycle {
     }
 }
 
-/// Whether estimate `e` is unusable: `Sample::validate` fails with every finite value of the
-/// observer's state (z1, z2, z3, d̂ and its filter) taken as in range. Those plausibility
-/// ranges are not applied: a finite estimate out of them is not corrupt but an observer that
-/// has diverged, and what the controller makes of that is the controller's choice, the same
-/// in the stack as in the in-process `eddy mission` (which the stack equals in lockstep). It
-/// happens: in current30 at 1.7 s the FTESO roll rate z2[3] is 102.7 rad/s, beyond the
-/// validation's 100.
-pub fn malformed(e: &Estimate) -> bool {
-    let mut probe = *e;
-    for v in probe.z1.iter_mut().chain(&mut probe.z2).chain(&mut probe.z3).chain(&mut probe.d_hat).chain(&mut probe.d_hat_filter) {
-        if v.is_finite() {
-            *v = 0.0;
-        }
-    }
-    probe.validate().is_err()
-}
-
 /// The fallback estimate: the measured state with d̂ = 0.
 fn measured_state(m: &Measurement, generation: u32) -> Estimate {
     let x2 = eta_dot(&Vector6::from(m.eta), &Vector6::from(m.nu));
@@ -248,24 +231,5 @@ mod tests {
         cycle.offer_estimate(&e);
         let want = Refused { invalid_measurements: 1, old_measurements: 1, invalid_estimates: 1, old_estimates: 1 };
         assert_eq!(cycle.refused, want);
-    }
-
-    #[test]
-    fn a_diverged_estimate_is_not_malformed_a_corrupt_one_is() {
-        let e = Estimate { z2: [0.0, 0.0, 0.0, 103.0, 0.0, 0.0], z3: [2e3; 6], ..Estimate::default() };
-        assert!(e.validate().is_err() && !malformed(&e));
-        for bad in [
-            Estimate { z3: [f64::NAN; 6], ..e },
-            Estimate { d_hat_filter: [0.0, 0.0, 0.0, 0.0, 0.0, f64::NEG_INFINITY], ..e },
-            Estimate { kind: 99, ..e },
-            Estimate { flags: 1 << 20, ..e },
-        ] {
-            assert!(malformed(&bad), "{bad:?}");
-        }
-        let mut foreign = e;
-        foreign.header.layout_version += 1;
-        let mut timeless = e;
-        timeless.header.sim_time_s = -1.0;
-        assert!(malformed(&foreign) && malformed(&timeless));
     }
 }

@@ -51,6 +51,12 @@ pub struct Status {
     /// The observer swaps so far, in the order they were asked for.
     #[serde(default)]
     pub swaps: Vec<SwapRecord>,
+    /// Estimates the supervisor refused to keep as the resume state (NaN, Inf, a foreign
+    /// layout, an unknown kind or flag: [`Estimate::malformed`]).
+    ///
+    /// [`Estimate::malformed`]: eddy_shared_types::Estimate::malformed
+    #[serde(default)]
+    pub malformed_estimates: u64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

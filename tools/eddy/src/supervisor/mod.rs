@@ -185,6 +185,7 @@ impl Supervisor<'_> {
             out: plan.out.display().to_string(),
             processes: self.children.status(),
             swaps: self.swaps.records().to_vec(),
+            malformed_estimates: self.watch.malformed,
         };
         serde_json::to_value(status).unwrap_or_else(|e| json!({ "error": e.to_string() }))
     }

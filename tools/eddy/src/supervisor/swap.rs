@@ -51,6 +51,8 @@ pub struct Watch {
     announced: Option<(u32, u64)>,
     /// The generation of a shadow that gave up.
     abandoned: Option<u32>,
+    /// Estimates refused as malformed (never kept as `last`).
+    pub malformed: u64,
 }
 
 impl Watch {
@@ -64,7 +66,10 @@ impl Watch {
 
     pub fn estimate(&mut self, e: &Estimate) {
         let generation = e.header.generation;
-        if e.in_charge() {
+        if e.malformed() {
+            // Never the state a restarted or swapped-in observer resumes from.
+            self.malformed += 1;
+        } else if e.in_charge() {
             self.newest_generation = self.newest_generation.max(generation);
             if self.last.is_none_or(|l| e.header.seq >= l.header.seq) {
                 self.last = Some(*e);
@@ -214,5 +219,25 @@ impl Swaps {
     fn record(&mut self, kind: ObserverKind, state: &str) -> usize {
         self.records.push(SwapRecord { kind: kind.to_string(), state: state.to_owned(), generation: None, takeover_cycle: None, detail: String::new() });
         self.records.len() - 1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A NaN estimate is counted and never becomes the state a restarted observer resumes from.
+    #[test]
+    fn a_malformed_estimate_is_counted_and_not_kept() {
+        let mut watch = Watch::default();
+        let mut good = Estimate::default();
+        good.header.seq = 5;
+        watch.estimate(&good);
+        let mut bad = good;
+        bad.header.seq = 6;
+        bad.z3[1] = f64::NAN;
+        watch.estimate(&bad);
+        assert_eq!(watch.malformed, 1);
+        assert_eq!(watch.last.map(|e| e.header.seq), Some(5));
     }
 }
