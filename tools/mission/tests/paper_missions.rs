@@ -45,7 +45,7 @@ fn fly(scenario: &str, controller: ControllerKind, prediction: Prediction) -> Ou
 }
 
 #[test]
-#[ignore = "three 2500 s missions per prediction: minutes"]
+#[ignore = "three full missions per prediction: minutes"]
 fn fteso_mpc_current_aware_against_lumped() {
     let controller = ControllerKind::FtesoMpc;
     println!("{controller}: scenario, prediction: RMSE m, max |e_y| m, completed, time s, failures, MPC median / max ms");
