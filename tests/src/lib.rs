@@ -211,6 +211,18 @@ pub fn wait_gone(pids: &[i32], patience: Duration) -> Option<Duration> {
     Some(start.elapsed())
 }
 
+/// SIGKILLs the supervisor `up` and the processes `children` (`child_pids` of its status), reaps
+/// `up` and waits until every one of them is gone.
+pub fn sigkill_stack(up: &mut Child, children: &[i32]) {
+    let mut pids = children.to_vec();
+    pids.push(up.id() as i32);
+    for pid in &pids {
+        signal(*pid, libc::SIGKILL);
+    }
+    up.wait().expect("reaping eddy up");
+    wait_gone(&pids, Duration::from_secs(5)).expect("killed processes still alive");
+}
+
 /// A launch file whose MPC sleeps `ms` per cycle, so a lockstep run lasts long enough to
 /// watch and stop it.
 pub fn paced_launch(ms: u32) -> String {

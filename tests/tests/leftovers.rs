@@ -16,7 +16,7 @@
 
 use std::time::Duration;
 
-use eddy_tests::{child_pids, paced_launch, signal, wait_gone, Run};
+use eddy_tests::{child_pids, paced_launch, sigkill_stack, Run};
 
 const RUNS: usize = 20;
 
@@ -32,14 +32,9 @@ fn twenty_sigkilled_runs_leave_nothing_once_the_next_has_started() {
         let files = run.files();
         let count = *baseline.get_or_insert(files.len());
         assert!(files.len() <= count, "run {i}: {} files under the prefix, the first run had {count}: {files:#?}", files.len());
-        let mut pids = child_pids(&status);
-        assert_eq!(pids.len(), 4, "run {i}: {status}");
-        pids.push(up.id() as i32);
-        for pid in &pids {
-            signal(*pid, libc::SIGKILL);
-        }
-        up.wait().expect("reaping eddy up");
-        wait_gone(&pids, Duration::from_secs(5)).expect("killed processes still alive");
+        let children = child_pids(&status);
+        assert_eq!(children.len(), 4, "run {i}: {status}");
+        sigkill_stack(&mut up, &children);
         assert!(!run.files().is_empty(), "run {i}: a SIGKILLed run leaves its files to the next");
     }
     let last = run.up(&["--scenario", "current30", "--duration", "2", "--force"]).output().expect("running eddy up");

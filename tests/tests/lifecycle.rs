@@ -5,7 +5,7 @@ use std::fs;
 use std::time::Duration;
 
 use eddy_mission::TelemetryRow;
-use eddy_tests::{alive, child_pids, paced_launch, signal, wait_gone, Run};
+use eddy_tests::{alive, child_pids, paced_launch, sigkill_stack, signal, wait_gone, Run};
 
 /// A lockstep run paced to at least 2 ms per cycle by its MPC: 200 s take more than 8 s.
 fn start_paced(run: &Run, extra: &[&str]) -> std::process::Child {
@@ -40,13 +40,7 @@ fn after_everything_was_sigkilled_the_next_up_starts_clean() {
     let run = Run::new();
     let mut up = start_paced(&run, &["--duration", "200"]);
     let status = run.wait_for_cycle(20, Duration::from_secs(90));
-    let mut pids = child_pids(&status);
-    pids.push(up.id() as i32);
-    for pid in &pids {
-        signal(*pid, libc::SIGKILL);
-    }
-    up.wait().expect("reaping eddy up");
-    wait_gone(&pids, Duration::from_secs(5)).expect("killed processes still alive");
+    sigkill_stack(&mut up, &child_pids(&status));
     assert!(!run.files().is_empty(), "a SIGKILLed run should leave files for the next one to clean");
     assert!(run.registered(), "a SIGKILLed supervisor leaves its registry entry");
     let again = run.up(&["--scenario", "current30", "--duration", "5", "--force"]).output().expect("running eddy up");
