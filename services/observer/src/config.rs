@@ -162,6 +162,21 @@ pub struct ConfigError {
 }
 
 impl ObserverConfig {
+    /// The gains the observer acts with on small errors, for a linear model of its response:
+    /// β for the LESO; for the FTESO inside Han's linear zone fal's slope times β,
+    /// β_i / δ^(1−α_i), and β itself without a zone (δ = 0); none for `none`.
+    pub fn linear_gains(&self) -> Option<[f64; 3]> {
+        match self.kind {
+            ObserverKind::None => None,
+            ObserverKind::Leso => Some(self.beta),
+            ObserverKind::Fteso if self.delta > 0.0 => {
+                let alpha = self.exponents.values();
+                Some(std::array::from_fn(|i| self.beta[i] / self.delta.powf(1.0 - alpha[i])))
+            }
+            ObserverKind::Fteso => Some(self.beta),
+        }
+    }
+
     /// The default configuration with Gao's bandwidth gains β = (3ω0, 3ω0², ω0³).
     pub fn from_bandwidth(omega0: f64) -> Self {
         Self {

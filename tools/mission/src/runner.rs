@@ -4,7 +4,7 @@
 
 use eddy_mpc::guidance::{Guidance, GuidanceError, Path};
 use eddy_mpc::{CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
-use eddy_observer::{NominalModel, ObserverConfig, ObserverKind};
+use eddy_observer::{NominalModel, ObserverConfig};
 use eddy_simulator::{
     ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Remus100, Remus100Params, Sensor,
     SensorNoise, Simulator, State, Vortex,
@@ -95,18 +95,10 @@ impl MissionConfig {
     }
 }
 
-/// How the observer's d̂ follows the true d, for the current estimator: the ESO's gains (the
-/// FTESO's inside Han's linear zone, β_i / δ^(1−α_i)) and its low-pass; none without observer.
+/// How the observer's d̂ follows the true d, for the current estimator: the ESO's small-error
+/// gains ([`ObserverConfig::linear_gains`]) and its low-pass; none without observer.
 pub fn observer_response(o: &ObserverConfig) -> Option<ObserverResponse> {
-    let gains = match o.kind {
-        ObserverKind::None => return None,
-        ObserverKind::Leso => o.beta,
-        ObserverKind::Fteso if o.delta > 0.0 => {
-            let alpha = o.exponents.values();
-            std::array::from_fn(|i| o.beta[i] / o.delta.powf(1.0 - alpha[i]))
-        }
-        ObserverKind::Fteso => o.beta,
-    };
+    let gains = o.linear_gains()?;
     Some(ObserverResponse { gains, lowpass: o.d_hat_lowpass_tau })
 }
 
