@@ -50,8 +50,10 @@ fn resuming_the_same_observer_is_exact() {
 /// The d̂ change across the swap against the largest ordinary step-to-step change of the
 /// preceding second. Bound: the two observers share the state and differ only in the
 /// feedback law, and fal(e, α, δ)/e ≤ δ^(α−1) for every e, so over the swap period the
-/// FTESO's corrections are at most max_i δ^(α_i − 1) = 0.2^(−0.875) ≈ 4.1 times the LESO's for
-/// the same error. We allow 5. A cold start instead (z3 = 0) would jump by |d̂| itself.
+/// FTESO's corrections are at most max_i δ^(α_i − 1) times the LESO's for the same error: with
+/// the default exponents (0.95, 0.9, 0.85) 0.2^(−0.15) ≈ 1.27 (Table 2's: 0.2^(−0.875) ≈ 4.1).
+/// Measured ratios 0.48–0.95: below the ordinary step, as #3 asks. A cold start instead
+/// (z3 = 0) would jump by |d̂| itself.
 #[test]
 fn fteso_taking_over_from_a_leso_keeps_d_hat_continuous() {
     let fteso = config(ObserverKind::Fteso);
@@ -93,7 +95,7 @@ fn fteso_taking_over_from_a_leso_keeps_d_hat_continuous() {
             let cold = out[k].d_hat.amax();
             println!("{label:20} τ={tau:?}: swap jump {jump:.2e}, max ordinary step {ordinary:.2e} (ratio {:.2}), cold start {cold:.1}", jump / ordinary);
             assert!(
-                jump <= 5.0 * ordinary,
+                jump <= factor * ordinary,
                 "{label}, τ={tau:?}: jump {jump} vs ordinary {ordinary}"
             );
             assert!(out.iter().all(|o| o.d_hat.iter().all(|v| v.is_finite())));
