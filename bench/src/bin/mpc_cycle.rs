@@ -53,7 +53,24 @@ struct ModeStats {
     mpc_failures: u64,
     completed: bool,
     rmse_m: f64,
+    /// The slowest cycles, slowest first, with their phase split: where a maximum comes from.
+    worst: Vec<WorstCycle>,
 }
+
+/// One of the slowest cycles.
+#[derive(Serialize)]
+struct WorstCycle {
+    sim_time_s: f64,
+    total_ms: f64,
+    simulate_ms: f64,
+    linearise_ms: f64,
+    condense_ms: f64,
+    qp_ms: f64,
+    sqp_iterations: u32,
+}
+
+/// How many of the slowest cycles the report lists.
+const WORST_LISTED: usize = 5;
 
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
@@ -70,9 +87,21 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeSta
     config.mpc.mode = mode;
     let mut mission = Mission::new(config)?;
     let mut times = Vec::with_capacity(mission.max_steps() as usize);
+    let mut cycles = Vec::with_capacity(mission.max_steps() as usize);
     while let Some(record) = mission.step() {
         times.push(record.times);
+        cycles.push(WorstCycle {
+            sim_time_s: record.row.t,
+            total_ms: ms(total(&record.times)),
+            simulate_ms: ms(record.times.simulate),
+            linearise_ms: ms(record.times.linearise),
+            condense_ms: ms(record.times.condense),
+            qp_ms: ms(record.times.qp),
+            sqp_iterations: record.row.sqp_iterations,
+        });
     }
+    cycles.sort_by(|a, b| b.total_ms.total_cmp(&a.total_ms));
+    cycles.truncate(WORST_LISTED);
     let mut totals: Vec<f64> = times.iter().map(|t| ms(total(t))).collect();
     totals.sort_by(f64::total_cmp);
     let n = totals.len().max(1) as f64;
@@ -92,6 +121,7 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeSta
         mpc_failures: mission.mpc_failures(),
         completed: mission.completed(),
         rmse_m: mission.metrics().rmse_m,
+        worst: cycles,
     })
 }
 
@@ -105,6 +135,15 @@ fn main() -> anyhow::Result<()> {
             "{:<24} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
             r.mode, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
         );
+    }
+    for r in &runs {
+        println!("slowest cycles, {}: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode);
+        for w in &r.worst {
+            println!(
+                "  t {:>8.2}  {:>7.3} = {:>6.3} + {:>6.3} + {:>6.3} + {:>6.3}  it {}",
+                w.sim_time_s, w.total_ms, w.simulate_ms, w.linearise_ms, w.condense_ms, w.qp_ms, w.sqp_iterations
+            );
+        }
     }
     println!("full / RTI: median {:.2}x, max {:.2}x (ms; same mission, same run)", runs[1].p50_ms / runs[0].p50_ms, runs[1].max_ms / runs[0].max_ms);
     if let Some(dir) = args.out.parent() {
