@@ -4,7 +4,7 @@
 use nalgebra::{Matrix6, Vector3, Vector6};
 
 use crate::actuators::Actuators;
-use crate::kinematics::{eta_dot, jacobian, jacobian_dot_nu, rotation};
+use crate::kinematics::{jacobian, jacobian_dot_nu, Attitude};
 use crate::params::Remus100Params;
 
 /// The vehicle model: its parameters with the constant mass matrix and its inverse precomputed.
@@ -61,10 +61,15 @@ impl Remus100 {
 
     /// ν̇ for the state (η, ν), actuators `act` and the earth-frame current `v_c` at the vehicle.
     pub fn nu_dot(&self, x: &State, act: &Actuators, v_c: &Vector3<f64>) -> Vector6<f64> {
-        let nu_c = self.body_current(&x.eta, v_c);
+        self.nu_dot_at(&Attitude::of(&x.eta), x, act, v_c)
+    }
+
+    /// [`Remus100::nu_dot`] with the attitude's sines and cosines given.
+    fn nu_dot_at(&self, att: &Attitude, x: &State, act: &Actuators, v_c: &Vector3<f64>) -> Vector6<f64> {
+        let nu_c = body_current(att, v_c);
         let nu_r = x.nu - nu_c;
         let forces = self.hydrodynamic_forces(&nu_r, act)
-            + self.restoring_forces(&x.eta)
+            + self.restoring_forces(att)
             + self.rigid_body_coriolis(&x.nu)
             + self.current_reaction(&x.nu, &nu_c);
         self.mass_inv * forces
@@ -72,18 +77,13 @@ impl Remus100 {
 
     /// ẋ = [J(η) ν; ν̇], the plant's full derivative.
     pub fn derivative(&self, x: &State, act: &Actuators, v_c: &Vector3<f64>) -> State {
-        State { eta: eta_dot(&x.eta, &x.nu), nu: self.nu_dot(x, act, v_c) }
+        let att = Attitude::of(&x.eta);
+        State { eta: att.eta_dot(&x.nu), nu: self.nu_dot_at(&att, x, act, v_c) }
     }
 
     /// Earth-frame acceleration ẍ1 = η̈ = J̇ ν + J ν̇: the state x2 = η̇ of Eq. (4) differentiated.
     pub fn eta_ddot(&self, x: &State, act: &Actuators, v_c: &Vector3<f64>) -> Vector6<f64> {
         jacobian_dot_nu(&x.eta, &x.nu) + jacobian(&x.eta) * self.nu_dot(x, act, v_c)
-    }
-
-    /// ν_c = [R(Θ)ᵀ V_c; 0, 0, 0].
-    fn body_current(&self, eta: &Vector6<f64>, v_c: &Vector3<f64>) -> Vector6<f64> {
-        let lin = rotation(eta[3], eta[4], eta[5]).transpose() * v_c;
-        Vector6::new(lin[0], lin[1], lin[2], 0.0, 0.0, 0.0)
     }
 
     /// The coefficient sums of the plant spec (thesis Appendix B) in ν_r, including the
@@ -109,11 +109,10 @@ impl Remus100 {
     }
 
     /// −g(η): Fossen's restoring forces and moments for W, B, r_G, r_B, on the right-hand side.
-    fn restoring_forces(&self, eta: &Vector6<f64>) -> Vector6<f64> {
+    fn restoring_forces(&self, att: &Attitude) -> Vector6<f64> {
         let c = &self.params;
         let (w, b) = (c.weight, c.buoyancy);
-        let (sf, cf) = eta[3].sin_cos();
-        let (st, ct) = eta[4].sin_cos();
+        let (sf, cf, st, ct) = (att.sf, att.cf, att.st, att.ct);
         let [xg, yg, zg] = c.r_g;
         let [xb, yb, zb] = c.r_b;
         let (mx, my, mz) = (xg * w - xb * b, yg * w - yb * b, zg * w - zb * b);
@@ -173,6 +172,12 @@ impl Remus100 {
             nu: x.nu + (k1.nu + k2.nu * 2.0 + k3.nu * 2.0 + k4.nu) * (h / 6.0),
         }
     }
+}
+
+/// ν_c = [R(Θ)ᵀ V_c; 0, 0, 0].
+fn body_current(att: &Attitude, v_c: &Vector3<f64>) -> Vector6<f64> {
+    let lin = att.rotation().transpose() * v_c;
+    Vector6::new(lin[0], lin[1], lin[2], 0.0, 0.0, 0.0)
 }
 
 fn rigid_body_mass_matrix(c: &Remus100Params) -> Matrix6<f64> {

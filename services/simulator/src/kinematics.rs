@@ -2,60 +2,103 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
 
+/// The sines and cosines of the Euler angles φ, θ, ψ, computed once for every matrix of one
+/// attitude (the dynamics need J1 and J2 at each RK4 stage: sharing them saves 7 of 10 sin_cos,
+/// which were a third of the MPC's time).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Attitude {
+    pub(crate) sf: f64,
+    pub(crate) cf: f64,
+    pub(crate) st: f64,
+    pub(crate) ct: f64,
+    ss: f64,
+    cs: f64,
+}
+
+impl Attitude {
+    pub fn new(phi: f64, theta: f64, psi: f64) -> Self {
+        let (sf, cf) = phi.sin_cos();
+        let (st, ct) = theta.sin_cos();
+        let (ss, cs) = psi.sin_cos();
+        Self { sf, cf, st, ct, ss, cs }
+    }
+
+    /// The attitude part η2 = [φ, θ, ψ] of η.
+    pub fn of(eta: &Vector6<f64>) -> Self {
+        Self::new(eta[3], eta[4], eta[5])
+    }
+
+    /// J1(η2): the rotation from body to earth frame (direction cosine matrix), Eq. (2).
+    pub fn rotation(&self) -> Matrix3<f64> {
+        let Self { sf, cf, st, ct, ss, cs } = *self;
+        Matrix3::new(
+            cs * ct,
+            -ss * cf + cs * st * sf,
+            ss * sf + cs * cf * st,
+            ss * ct,
+            cs * cf + sf * st * ss,
+            -cs * sf + st * ss * cf,
+            -st,
+            ct * sf,
+            ct * cf,
+        )
+    }
+
+    /// J2(η2): body angular rates to Euler-angle rates, Eq. (2). Singular at θ = ±90°.
+    pub fn euler_rates(&self) -> Matrix3<f64> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let tt = st / ct;
+        Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
+    }
+
+    /// J2(η2)⁻¹: Euler-angle rates to body angular rates.
+    pub fn euler_rates_inv(&self) -> Matrix3<f64> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        Matrix3::new(1.0, 0.0, -st, 0.0, cf, ct * sf, 0.0, -sf, ct * cf)
+    }
+
+    /// η̇ = J(η) ν at this attitude, Eq. (1).
+    pub fn eta_dot(&self, nu: &Vector6<f64>) -> Vector6<f64> {
+        let lin = self.rotation() * nu.fixed_rows::<3>(0);
+        let ang = self.euler_rates() * nu.fixed_rows::<3>(3);
+        stack(&lin, &ang)
+    }
+}
+
 /// J1(η2): the rotation from body to earth frame (direction cosine matrix), Eq. (2).
 pub fn rotation(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let (ss, cs) = psi.sin_cos();
-    Matrix3::new(
-        cs * ct,
-        -ss * cf + cs * st * sf,
-        ss * sf + cs * cf * st,
-        ss * ct,
-        cs * cf + sf * st * ss,
-        -cs * sf + st * ss * cf,
-        -st,
-        ct * sf,
-        ct * cf,
-    )
+    Attitude::new(phi, theta, psi).rotation()
 }
 
 /// J2(η2): body angular rates to Euler-angle rates, Eq. (2). Singular at θ = ±90°.
 pub fn euler_rates(phi: f64, theta: f64) -> Matrix3<f64> {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let tt = st / ct;
-    Matrix3::new(1.0, sf * tt, cf * tt, 0.0, cf, -sf, 0.0, sf / ct, cf / ct)
+    Attitude::new(phi, theta, 0.0).euler_rates()
 }
 
 /// J2(η2)⁻¹: Euler-angle rates to body angular rates.
 pub fn euler_rates_inv(phi: f64, theta: f64) -> Matrix3<f64> {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    Matrix3::new(1.0, 0.0, -st, 0.0, cf, ct * sf, 0.0, -sf, ct * cf)
+    Attitude::new(phi, theta, 0.0).euler_rates_inv()
 }
 
 /// J(η) of Eq. (2).
 pub fn jacobian(eta: &Vector6<f64>) -> Matrix6<f64> {
+    let att = Attitude::of(eta);
     let mut j = Matrix6::zeros();
-    j.fixed_view_mut::<3, 3>(0, 0)
-        .copy_from(&rotation(eta[3], eta[4], eta[5]));
-    j.fixed_view_mut::<3, 3>(3, 3)
-        .copy_from(&euler_rates(eta[3], eta[4]));
+    j.fixed_view_mut::<3, 3>(0, 0).copy_from(&att.rotation());
+    j.fixed_view_mut::<3, 3>(3, 3).copy_from(&att.euler_rates());
     j
 }
 
 /// η̇ = J(η) ν, Eq. (1).
 pub fn eta_dot(eta: &Vector6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
-    let lin = rotation(eta[3], eta[4], eta[5]) * nu.fixed_rows::<3>(0);
-    let ang = euler_rates(eta[3], eta[4]) * nu.fixed_rows::<3>(3);
-    stack(&lin, &ang)
+    Attitude::of(eta).eta_dot(nu)
 }
 
 /// ν = J(η)⁻¹ η̇: body velocity from the earth-frame velocity x2 of Eq. (4).
 pub fn nu_from_eta_dot(eta: &Vector6<f64>, eta_dot: &Vector6<f64>) -> Vector6<f64> {
-    let lin = rotation(eta[3], eta[4], eta[5]).transpose() * eta_dot.fixed_rows::<3>(0);
-    let ang = euler_rates_inv(eta[3], eta[4]) * eta_dot.fixed_rows::<3>(3);
+    let att = Attitude::of(eta);
+    let lin = att.rotation().transpose() * eta_dot.fixed_rows::<3>(0);
+    let ang = att.euler_rates_inv() * eta_dot.fixed_rows::<3>(3);
     stack(&lin, &ang)
 }
 
