@@ -3,7 +3,7 @@
 //!
 //! The `eddy` binary. `CARGO_BIN_EXE_eddy` exists only in the tests of the package that
 //! owns the binary (eddy-cli), so [`eddy`] builds it instead: on first use it runs
-//! `cargo build -p eddy-cli --bin eddy` for the profile and target directory this test
+//! `cargo build --workspace --bin eddy` for the profile and target directory this test
 //! binary was built with (read off its own path, `<target>/<profile>/deps/<test>`), and then
 //! uses `<target>/<profile>/eddy`. The build is a no-op check when the binary is up to date
 //! (after `cargo test --workspace`), never a stale binary otherwise. Cargo releases its
@@ -31,19 +31,23 @@ const REGISTRY: &str = "/tmp/eddy/runs";
 /// The `eddy` binary of this test's profile, built (or found up to date) on first use.
 pub fn eddy() -> &'static Path {
     static EDDY: OnceLock<PathBuf> = OnceLock::new();
-    EDDY.get_or_init(|| binary("eddy-cli", "eddy"))
+    EDDY.get_or_init(|| binary("eddy"))
 }
 
-/// Binary `bin` of workspace package `package` for this test's profile, built (or found up to
-/// date) as described above; e.g. a stand-alone service binary (`eddy-mpc-node`, `eddy-mpc`).
-pub fn binary(package: &str, bin: &str) -> PathBuf {
+/// Binary `bin` of the workspace (bin names are unique in it) for this test's profile, built (or
+/// found up to date) as described above; e.g. a stand-alone service binary (`eddy-mpc`).
+pub fn binary(bin: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("test binary path");
     let profile_dir = exe.parent().and_then(Path::parent).expect("<target>/<profile>/deps/<test>");
     let target_dir = profile_dir.parent().expect("<target>/<profile>");
     let profile = profile_dir.file_name().and_then(OsStr::to_str).expect("profile directory");
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the workspace");
     let mut cargo = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
-    cargo.args(["build", "--quiet", "-p", package, "--bin", bin]).current_dir(workspace).env("CARGO_TARGET_DIR", target_dir);
+    // `--workspace`, not `-p package`: the features of the dependencies are then unified as in
+    // `cargo test --workspace`, so an up-to-date binary is a no-op check (0.3 s) instead of a
+    // rebuild of the package and its dependencies with other features (35 s each here), which
+    // the next workspace build would undo again.
+    cargo.args(["build", "--quiet", "--workspace", "--bin", bin]).current_dir(workspace).env("CARGO_TARGET_DIR", target_dir);
     match profile {
         "debug" => {}
         "release" => {
@@ -54,7 +58,7 @@ pub fn binary(package: &str, bin: &str) -> PathBuf {
         }
     }
     let status = cargo.status().expect("running cargo build");
-    assert!(status.success(), "cargo build -p {package} --bin {bin} failed: {status}");
+    assert!(status.success(), "cargo build --workspace --bin {bin} failed: {status}");
     profile_dir.join(bin)
 }
 

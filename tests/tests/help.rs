@@ -40,7 +40,7 @@ fn the_nodes_list_their_exit_codes() {
 
 #[test]
 fn the_stand_alone_service_binaries_list_their_exit_codes() {
-    for (package, bin) in [("eddy-simulator-node", "eddy-simulator"), ("eddy-observer-node", "eddy-observer"), ("eddy-mpc-node", "eddy-mpc")] {
-        assert_codes_of(&binary(package, bin), &[], &["0", "1", "2", "4", "5", "6"]);
+    for bin in ["eddy-simulator", "eddy-observer", "eddy-mpc"] {
+        assert_codes_of(&binary(bin), &[], &["0", "1", "2", "4", "5", "6"]);
     }
 }
