@@ -159,13 +159,15 @@ impl Stack {
     }
 }
 
-/// The stack flew what `eddy mission` flies: its rows are the mission's first rows.
+/// The stack flew what `eddy mission` flies: its rows are the mission's first rows (the
+/// mission is flown as long as the stack was, one period per row after the header).
 fn assert_undisturbed(run: &Run, rows: &str) {
     let mission = run.dir.join("mission");
-    let status = Process::new(eddy()).args(["mission", "--quiet", "--out"]).arg(&mission).args(MISSION).status().expect("running eddy mission");
+    let n = rows.lines().count();
+    let flown = format!("{}", (n - 1) as f64 * 0.05);
+    let status = Process::new(eddy()).args(["mission", "--quiet", "--out"]).arg(&mission).args(&MISSION[..2]).args(["--duration", &flown]).status().expect("running eddy mission");
     assert!(status.success(), "eddy mission: {status}");
     let theirs = fs::read_to_string(mission.join("timeseries.csv")).expect("the mission's timeseries.csv");
-    let n = rows.lines().count();
     assert!(n > (SAMPLES / PER_CYCLE) as usize / PUBLISHERS, "only {n} rows");
     let differs = rows.lines().zip(theirs.lines()).position(|(a, b)| a != b);
     assert!(differs.is_none() && theirs.lines().count() >= n, "the fuzzed stack's row {differs:?} differs from eddy mission's (of {n} rows)");
