@@ -16,12 +16,17 @@
 //! estimate of a finished cycle or of an older generation, as old. Both are counted and the
 //! counts printed when the MPC exits ([`Refused`]); a refused sample changes nothing, the
 //! cycle waits for its real inputs.
+//!
+//! Wake-ups: while the observer serves the cycles, its estimate of a cycle always follows the
+//! measurement (it is computed from it), so the MPC sleeps until the estimate alone, one
+//! wake-up per cycle. After a fallback it also wakes on measurements, so that the timeout of
+//! the next fallback runs from the measurement's arrival.
 
 use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::time::{Duration, Instant};
 
-use eddy_ipc::{StackSettings, Waiter};
+use eddy_ipc::{StackSettings, Waiter, Wakeable};
 use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement, Sample};
 use eddy_simulator::kinematics::eta_dot;
@@ -65,7 +70,9 @@ fn run(args: &Args) -> Result<(), Fault> {
         measurements.update_connections().map_err(Fault::transport)?;
         estimates.update_connections().map_err(Fault::transport)?;
         commands.update_connections().map_err(Fault::transport)?;
-        waiter.wait(&[&measurements, &estimates], POLL).map_err(Fault::transport)?;
+        let inboxes: [&dyn Wakeable; 2] = [&estimates, &measurements];
+        let watched = if cycle.observed { &inboxes[..1] } else { &inboxes[..] };
+        waiter.wait(watched, cycle.wait_limit(timeout)).map_err(Fault::transport)?;
         measurements.drain(|m| cycle.offer_measurement(m)).map_err(Fault::transport)?;
         estimates.drain(|e| cycle.offer_estimate(e)).map_err(Fault::transport)?;
         let Some((m, e, fallback)) = cycle.ready(timeout) else { continue };
@@ -121,6 +128,8 @@ struct Cycle {
     /// A swap's announced generation and the cycle it takes over at.
     takeover: Option<(u32, u64)>,
     done: Option<u64>,
+    /// Whether the last cycle had the observer's estimate (not the fallback).
+    observed: bool,
     refused: Refused,
 }
 
@@ -160,6 +169,11 @@ impl Cycle {
         self.estimates.insert(e.header.seq, *e);
     }
 
+    /// How long to sleep: until the waiting measurement's fallback is due, at most [`POLL`].
+    fn wait_limit(&self, timeout: Duration) -> Duration {
+        self.measurement.map_or(POLL, |(_, since)| timeout.saturating_sub(since.elapsed()).min(POLL))
+    }
+
     /// The measurement with its estimate once both are there, or with a fallback estimate once
     /// `timeout` has passed since the measurement arrived.
     fn ready(&mut self, timeout: Duration) -> Option<(Measurement, Estimate, bool)> {
@@ -183,6 +197,7 @@ impl Cycle {
         self.estimates.retain(|&s, _| s > seq);
         self.measurement = None;
         self.done = Some(seq);
+        self.observed = !fallback;
         Some((m, e, fallback))
     }
 }

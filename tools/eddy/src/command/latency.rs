@@ -129,7 +129,9 @@ fn listen(run: &RunName, budget_ns: u64, shutdown: &Shutdown) -> anyhow::Result<
         cycles.update_connections()?;
         commands.update_connections()?;
         measurements.update_connections()?;
-        if waiter.wait(&[&cycles, &commands, &measurements], POLL)?.is_empty() {
+        // One wake-up per cycle: the simulator sends a cycle's record after its measurement
+        // and command, so those are in their buffers by then (4 deep, ample for one cycle).
+        if waiter.wait(&[&cycles], POLL)?.is_empty() {
             transport.cleanup_dead_nodes(); // a killed simulator's ports go, so it is seen gone
         }
         // Checked before draining: whatever the simulator sent before it left is drained below.
