@@ -165,7 +165,10 @@ fn await_swap(ports: &mut Ports, args: &Args, k: u64, shutdown: &Shutdown) -> Re
 }
 
 /// Command k if it arrives, valid, before `deadline`. Commands of other cycles are dropped and
-/// invalid ones rejected; both are counted by the recorder.
+/// invalid ones rejected; both are counted by the recorder. The deadline is hard: a command
+/// found after it (it came while the simulator was waking up at the deadline) is late, and the
+/// period is flown as missed, so that the simulator's misses and the latency tool's (a full
+/// cycle longer than the period) are the same cycles.
 fn await_command(
     ports: &mut Ports,
     k: u64,
@@ -176,11 +179,11 @@ fn await_command(
     loop {
         let mut found = None;
         ports.commands.drain(|c| recorder.screen(c, k, &mut found)).map_err(Fault::transport)?;
+        let now = Instant::now();
         if let Some(mut c) = found {
             c.header.stamps.command_received_ns = monotonic_ns();
-            return Ok(Some(c));
+            return Ok((now <= deadline).then_some(c));
         }
-        let now = Instant::now();
         if now >= deadline || shutdown.requested() {
             return Ok(None);
         }
