@@ -3,7 +3,7 @@
 
 use std::fs;
 use std::path::Path;
-use std::process::Command;
+use std::process::{Child, Command};
 
 use eddy_tests::{eddy, Run};
 use serde_json::Value;
@@ -13,20 +13,33 @@ const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "200"];
 fn assert_identical(controller: &str) {
     let run = Run::new();
     let mission = run.dir.join("mission");
-    let status = Command::new(eddy())
+    // Both at once: lockstep results do not depend on the load, and the stack's pipeline keeps
+    // about one core busy, which leaves the other to the mission.
+    let mut in_process = Reaped(Command::new(eddy())
         .args(["mission", "--quiet", "--controller", controller, "--out"])
         .arg(&mission)
         .args(MISSION)
-        .status()
-        .expect("running eddy mission");
-    assert!(status.success(), "eddy mission: {status}");
+        .spawn()
+        .expect("running eddy mission"));
     let status = run.up(&["--mode", "lockstep", "--controller", controller]).args(MISSION).status().expect("running eddy up");
     assert!(status.success(), "eddy up: {status}");
+    let status = in_process.0.wait().expect("waiting for eddy mission");
+    assert!(status.success(), "eddy mission: {status}");
     let (ours, theirs) = (read(&run.out().join("timeseries.csv")), read(&mission.join("timeseries.csv")));
     assert!(ours.lines().count() > 1000, "{controller}: only {} lines", ours.lines().count());
     assert!(ours == theirs, "{controller}: timeseries.csv differs from eddy mission's");
     assert_eq!(metrics(&run.out()), metrics(&mission), "{controller}: metrics.json differs");
     assert!(run.files().is_empty(), "{controller}: left behind {:?}", run.files());
+}
+
+/// A child that is killed and reaped when dropped, also when the test fails first.
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
 }
 
 fn read(path: &Path) -> String {

@@ -31,15 +31,19 @@ fn fly(controller: ControllerKind) -> (f64, f64) {
 }
 
 /// The observers also hold the path's 50 m depth, which the observer-less MPC misses by metres
-/// (its nominal model does not know the vehicle's drift). Measured (this commit), RMSE: mpc
-/// 10.8 m (depth 43.8 m at 300 s), fteso-mpc 0.71 m, leso-mpc 0.71 m (50.0 m).
+/// (its nominal model does not know the vehicle's drift). Measured (e36b7d2), RMSE: mpc 10.76 m
+/// (depth 43.8 m at 300 s), fteso-mpc 0.81 m, leso-mpc 0.82 m (50.0 m). The three fly at once,
+/// one thread each: this test is alone in its binary and would otherwise leave a core idle.
 #[test]
 fn the_first_300_s_of_the_vortex_mission() {
-    let (without, _) = fly(ControllerKind::Mpc);
-    for controller in [ControllerKind::FtesoMpc, ControllerKind::LesoMpc] {
-        let (rmse, depth) = fly(controller);
+    let [without, fteso, leso] = std::thread::scope(|s| {
+        [ControllerKind::Mpc, ControllerKind::FtesoMpc, ControllerKind::LesoMpc]
+            .map(|controller| s.spawn(move || (controller, fly(controller))))
+            .map(|flight| flight.join().expect("a mission panicked"))
+    });
+    for (controller, (rmse, depth)) in [fteso, leso] {
         assert!(rmse < 3.0, "{controller}: RMSE {rmse:.2} m");
         assert!((depth - 50.0).abs() < 2.0, "{controller}: depth {depth:.1} m at the end");
-        assert!(rmse < without, "{controller}: {rmse:.2} m, without observer {without:.2} m");
+        assert!(rmse < without.1 .0, "{controller}: {rmse:.2} m, without observer {:.2} m", without.1 .0);
     }
 }
