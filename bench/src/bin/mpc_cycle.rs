@@ -54,12 +54,12 @@ struct ModeStats {
     completed: bool,
     rmse_m: f64,
     /// The slowest cycles, slowest first, with their phase split: where a maximum comes from.
-    worst: Vec<WorstCycle>,
+    worst: Vec<CycleTime>,
 }
 
-/// One of the slowest cycles.
+/// One cycle's wall-clock time and its phase split (ms).
 #[derive(Serialize)]
-struct WorstCycle {
+struct CycleTime {
     sim_time_s: f64,
     total_ms: f64,
     simulate_ms: f64,
@@ -86,42 +86,42 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeSta
     let mut config = MissionConfig::new(scenario, args.controller);
     config.mpc.mode = mode;
     let mut mission = Mission::new(config)?;
-    let mut times = Vec::with_capacity(mission.max_steps() as usize);
     let mut cycles = Vec::with_capacity(mission.max_steps() as usize);
     while let Some(record) = mission.step() {
-        times.push(record.times);
-        cycles.push(WorstCycle {
+        let t = &record.times;
+        cycles.push(CycleTime {
             sim_time_s: record.row.t,
-            total_ms: ms(total(&record.times)),
-            simulate_ms: ms(record.times.simulate),
-            linearise_ms: ms(record.times.linearise),
-            condense_ms: ms(record.times.condense),
-            qp_ms: ms(record.times.qp),
+            total_ms: ms(total(t)),
+            simulate_ms: ms(t.simulate),
+            linearise_ms: ms(t.linearise),
+            condense_ms: ms(t.condense),
+            qp_ms: ms(t.qp),
             sqp_iterations: record.row.sqp_iterations,
         });
     }
+    let n = cycles.len().max(1) as f64;
+    let mean_of = |f: fn(&CycleTime) -> f64| cycles.iter().map(f).sum::<f64>() / n;
+    let (mean_ms, simulate_ms, linearise_ms) = (mean_of(|c| c.total_ms), mean_of(|c| c.simulate_ms), mean_of(|c| c.linearise_ms));
+    let (condense_ms, qp_ms) = (mean_of(|c| c.condense_ms), mean_of(|c| c.qp_ms));
+    // Slowest first: the percentiles read off this order, the report lists its head.
     cycles.sort_by(|a, b| b.total_ms.total_cmp(&a.total_ms));
-    cycles.truncate(WORST_LISTED);
-    let mut totals: Vec<f64> = times.iter().map(|t| ms(total(t))).collect();
-    totals.sort_by(f64::total_cmp);
-    let n = totals.len().max(1) as f64;
-    let at = |q: f64| totals.get(((totals.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0.0);
-    let mean_of = |f: fn(&PhaseTimes) -> Duration| times.iter().map(|t| ms(f(t))).sum::<f64>() / n;
+    let last = cycles.len().saturating_sub(1);
+    let at = |q: f64| cycles.get(last - (last as f64 * q).round() as usize).map_or(0.0, |c| c.total_ms);
     Ok(ModeStats {
         mode: name,
-        cycles: totals.len(),
-        mean_ms: totals.iter().sum::<f64>() / n,
+        cycles: cycles.len(),
+        mean_ms,
         p50_ms: at(0.5),
         p99_ms: at(0.99),
-        max_ms: totals.last().copied().unwrap_or(0.0),
-        simulate_ms: mean_of(|t| t.simulate),
-        linearise_ms: mean_of(|t| t.linearise),
-        condense_ms: mean_of(|t| t.condense),
-        qp_ms: mean_of(|t| t.qp),
+        max_ms: at(1.0),
+        simulate_ms,
+        linearise_ms,
+        condense_ms,
+        qp_ms,
         mpc_failures: mission.mpc_failures(),
         completed: mission.completed(),
         rmse_m: mission.metrics().rmse_m,
-        worst: cycles,
+        worst: cycles.into_iter().take(WORST_LISTED).collect(),
     })
 }
 
