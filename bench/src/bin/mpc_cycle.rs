@@ -1,10 +1,13 @@
 //! The MPC's wall-clock time per control cycle over a whole mission, in real-time-iteration
-//! mode and in full SQP (the paper's 50 iterations, tolerance 1e-4), measured in one run on the
-//! same mission, with the time split by phase (simulate, linearise, condense, QP):
+//! mode with one linearisation thread and with `--linearise-threads`, and in full SQP (the
+//! paper's 50 iterations, tolerance 1e-4), measured in one run on the same mission, with the
+//! time split by phase (simulate, linearise, condense, QP):
 //!
 //! ```sh
 //! cargo run --release -p eddy-bench --bin mpc_cycle [-- --scenario vortex --duration 2500]
 //! ```
+//!
+//! The thread count changes no plan (the trajectories are bit-identical), only the time.
 //!
 //! The missions run in lockstep in this process (no other work on the cycle), so the figures
 //! are the controller's own cost. Prints a table and writes out/bench/mpc_cycle.json.
@@ -31,6 +34,12 @@ struct Args {
     /// Mission time limit (s)
     #[arg(long, default_value_t = 2500.0)]
     duration: f64,
+    /// Linearisation threads of the second RTI run and of the full SQP run
+    #[arg(long, default_value_t = 2)]
+    linearise_threads: usize,
+    /// Skip the full-SQP run (about ten times as long as the RTI ones)
+    #[arg(long)]
+    rti_only: bool,
     /// Where to write the results as JSON
     #[arg(long, default_value = "out/bench/mpc_cycle.json")]
     out: PathBuf,
@@ -40,6 +49,7 @@ struct Args {
 #[derive(Serialize)]
 struct ModeStats {
     mode: &'static str,
+    linearise_threads: usize,
     cycles: usize,
     mean_ms: f64,
     p50_ms: f64,
@@ -80,11 +90,12 @@ fn total(t: &PhaseTimes) -> Duration {
     t.simulate + t.linearise + t.condense + t.qp
 }
 
-fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeStats> {
+fn fly(args: &Args, mode: SqpMode, name: &'static str, linearise_threads: usize) -> anyhow::Result<ModeStats> {
     let mut scenario = Scenario::load(&args.scenario)?;
     scenario.duration_s = args.duration;
     let mut config = MissionConfig::new(scenario, args.controller);
     config.mpc.mode = mode;
+    config.mpc.linearise_threads = linearise_threads;
     let mut mission = Mission::new(config)?;
     let mut cycles = Vec::with_capacity(mission.max_steps() as usize);
     while let Some(record) = mission.step() {
@@ -109,6 +120,7 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeSta
     let at = |q: f64| cycles.get(last - (last as f64 * q).round() as usize).map_or(0.0, |c| c.total_ms);
     Ok(ModeStats {
         mode: name,
+        linearise_threads,
         cycles: cycles.len(),
         mean_ms,
         p50_ms: at(0.5),
@@ -127,17 +139,26 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str) -> anyhow::Result<ModeSta
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let runs = [fly(&args, SqpMode::RealTimeIteration, "real-time iteration")?, fly(&args, SqpMode::PAPER, "full SQP (50 it, 1e-4)")?];
+    let threads = args.linearise_threads;
+    let mut runs = vec![
+        fly(&args, SqpMode::RealTimeIteration, "real-time iteration", 1)?,
+        fly(&args, SqpMode::RealTimeIteration, "real-time iteration", threads)?,
+    ];
+    if !args.rti_only {
+        runs.push(fly(&args, SqpMode::PAPER, "full SQP (50 it, 1e-4)", threads)?);
+    }
     println!("MPC time per cycle, {} / {}, {} s mission (paper: 12.4 ms mean, 28.7 ms worst)", args.scenario, args.controller, args.duration);
-    println!("{:<24} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
+    println!("{:<24} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "threads", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
     for r in &runs {
         println!(
-            "{:<24} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
-            r.mode, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
+            "{:<24} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
+            r.mode, r.linearise_threads, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
         );
     }
+    let (one, many) = (&runs[0], &runs[1]);
+    println!("RTI, 1 / {threads} threads: median {:.2}x, p99 {:.2}x, max {:.2}x (same mission, same run)", one.p50_ms / many.p50_ms, one.p99_ms / many.p99_ms, one.max_ms / many.max_ms);
     for r in &runs {
-        println!("slowest cycles, {}: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode);
+        println!("slowest cycles, {}, {} threads: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode, r.linearise_threads);
         for w in &r.worst {
             println!(
                 "  t {:>8.2}  {:>7.3} = {:>6.3} + {:>6.3} + {:>6.3} + {:>6.3}  it {}",
@@ -145,7 +166,9 @@ fn main() -> anyhow::Result<()> {
             );
         }
     }
-    println!("full / RTI: median {:.2}x, max {:.2}x (ms; same mission, same run)", runs[1].p50_ms / runs[0].p50_ms, runs[1].max_ms / runs[0].max_ms);
+    if let Some(full) = runs.get(2) {
+        println!("full / RTI, {threads} threads: median {:.2}x, max {:.2}x (same mission, same run)", full.p50_ms / many.p50_ms, full.max_ms / many.max_ms);
+    }
     if let Some(dir) = args.out.parent() {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }

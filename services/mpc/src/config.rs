@@ -138,6 +138,11 @@ pub struct MpcConfig {
     /// moves start at 0, 0.6, 1.8, 4.2 and 7.8 s and cover the horizon, so the open-loop
     /// unstable yaw (≈ +1 s⁻¹) is not predicted for 9 s on a held input. Paper: [1; 5].
     pub move_blocks: Vec<usize>,
+    /// Threads of the finite-difference linearisation: its 3 n_c columns (each a re-simulation
+    /// of the horizon from the move's first step, about half of a cycle) are dealt round-robin
+    /// to this many threads, this one included. Any count gives bit-identical plans. Default 1;
+    /// 2 on an otherwise idle 2-core computer (see `bench/`'s `mpc_cycle`).
+    pub linearise_threads: usize,
     /// What the prediction knows about the water. Paper (Eq. 11): `LumpedDisturbance`.
     pub prediction: Prediction,
     /// With `CurrentEstimate`: the fraction of the residual d̂ − d_model(V̂_c) held over the
@@ -190,6 +195,7 @@ impl Default for MpcConfig {
             pred_dt: 0.2,
             pred_substeps: 2,
             move_blocks: vec![3, 6, 12, 18, 21],
+            linearise_threads: 1,
             prediction: Prediction::CurrentEstimate,
             residual_gain: 0.0,
             current: CurrentEstimation::default(),
@@ -263,6 +269,8 @@ impl MpcConfig {
         check("pred_dt", positive(self.pred_dt), self.pred_dt, "finite and > 0")?;
         check("pred_substeps", self.pred_substeps >= 1, self.pred_substeps, ">= 1")?;
         self.validate_moves()?;
+        let columns = 3 * self.n_c;
+        check("linearise_threads", (1..=columns).contains(&self.linearise_threads), self.linearise_threads, "1 to 3 n_c")?;
         check("q_eta", self.q_eta.iter().all(|&q| non_negative(q)), self.q_eta, "finite and >= 0")?;
         self.validate_weights()?;
         self.validate_soft()?;

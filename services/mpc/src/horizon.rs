@@ -89,11 +89,31 @@ impl<'a> Problem<'a> {
     }
 
     /// ∂err/∂z by forward differences into `jac` (column-major), each column re-simulated from
-    /// the move's first step; `scratch` is overwritten. The step points toward z = 0, away from
-    /// the slew limit's kink.
-    pub(crate) fn linearise(&self, base: &Candidate, scratch: &mut Candidate, jac: &mut [f64]) {
-        let rows = base.err.len();
-        for (k, col) in jac.chunks_exact_mut(rows).enumerate() {
+    /// the move's first step. The columns are dealt round-robin to one thread per `scratch`
+    /// candidate (this one and `scratch.len() − 1` scoped threads); a column's arithmetic does
+    /// not depend on which thread computes it, so the result is the same for any thread count.
+    pub(crate) fn linearise(&self, base: &Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
+        let threads = scratch.len();
+        let mut shares: Vec<Vec<(usize, &mut [f64])>> = (0..threads).map(|_| Vec::new()).collect();
+        for (k, col) in jac.chunks_exact_mut(base.err.len()).enumerate() {
+            shares[k % threads].push((k, col));
+        }
+        std::thread::scope(|s| {
+            let mut work = shares.into_iter().zip(scratch.iter_mut());
+            let own = work.next();
+            for (columns, scratch) in work {
+                s.spawn(move || self.jacobian_columns(base, scratch, columns));
+            }
+            if let Some((columns, scratch)) = own {
+                self.jacobian_columns(base, scratch, columns);
+            }
+        });
+    }
+
+    /// The columns `k` of ∂err/∂z; `scratch` is overwritten. The step points toward z = 0, away
+    /// from the slew limit's kink.
+    fn jacobian_columns(&self, base: &Candidate, scratch: &mut Candidate, columns: Vec<(usize, &mut [f64])>) {
+        for (k, col) in columns {
             let (j, a) = (k / 3, k % 3);
             let from = self.moves.start(j);
             let h = if base.z[k] > 0.0 { -FD_STEP } else { FD_STEP };

@@ -38,6 +38,8 @@ pub struct Mpc {
     qp: Qp,
     current: Candidate,
     trial: Candidate,
+    /// One scratch candidate per linearisation thread.
+    scratch: Vec<Candidate>,
     /// The shifted previous plan: the start of the iterations and the fallback.
     shifted: Vec<f64>,
     step: Vec<f64>,
@@ -65,6 +67,7 @@ impl Mpc {
             qp,
             current: Candidate::new(&config),
             trial: Candidate::new(&config),
+            scratch: (0..config.linearise_threads).map(|_| Candidate::new(&config)).collect(),
             shifted: vec![0.0; 3 * config.n_c],
             step: vec![0.0; 3 * config.n_c],
             jac: vec![0.0; 3 * config.n_c * N_ERR * config.n_p],
@@ -123,6 +126,7 @@ impl Mpc {
                 qp: &mut self.qp,
                 current: &mut self.current,
                 trial: &mut self.trial,
+                scratch: &mut self.scratch,
                 step: &mut self.step,
                 jac: &mut self.jac,
             };
@@ -167,6 +171,7 @@ struct Parts<'a> {
     qp: &'a mut Qp,
     current: &'a mut Candidate,
     trial: &'a mut Candidate,
+    scratch: &'a mut [Candidate],
     step: &'a mut Vec<f64>,
     jac: &'a mut Vec<f64>,
 }
@@ -190,7 +195,7 @@ fn iterate(p: &mut Parts, problem: &Problem, started: Instant, times: &mut Phase
         if it > 0 && p.budget.is_some_and(|b| started.elapsed() >= b) {
             return (Outcome::Usable(MpcStatus::TimeBudget), it);
         }
-        timed(&mut times.linearise, || problem.linearise(p.current, p.trial, p.jac));
+        timed(&mut times.linearise, || problem.linearise(p.current, p.scratch, p.jac));
         let iterate = Iterate { err: &p.current.err, jac: p.jac, z: &p.current.z, u0: &problem.u0 };
         timed(&mut times.condense, || p.qp_data.assemble(&iterate, &problem.weights, problem.moves, problem.soft));
         match damped_step(p, problem, times) {

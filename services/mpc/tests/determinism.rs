@@ -1,4 +1,5 @@
-//! The same inputs give bit-identical outputs (the wall-clock phase times aside).
+//! The same inputs give bit-identical outputs (the wall-clock phase times aside), whatever the
+//! linearisation's thread count.
 
 mod common;
 
@@ -30,5 +31,17 @@ fn same_inputs_same_outputs() {
         let (a, b) = (run(&config), run(&config));
         assert_eq!(a.len(), 100);
         assert!(a == b, "outputs differ ({:?})", config.mode);
+    }
+}
+
+/// The linearisation's threads share its columns; the plans do not depend on how many there are.
+#[test]
+fn any_thread_count_gives_the_same_outputs() {
+    for mode in [SqpMode::RealTimeIteration, SqpMode::Full { max_iter: 10, tol: 1e-4 }] {
+        let single = run(&MpcConfig { mode, ..MpcConfig::default() });
+        for linearise_threads in [2, 4, 15] {
+            let threaded = run(&MpcConfig { mode, linearise_threads, ..MpcConfig::default() });
+            assert!(single == threaded, "{linearise_threads} threads differ from 1 ({mode:?})");
+        }
     }
 }

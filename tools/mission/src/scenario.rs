@@ -5,6 +5,7 @@
 use std::f64::consts::PI;
 
 use eddy_observer::Exponents;
+use eddy_mpc::MpcConfig;
 use serde::Deserialize;
 
 use crate::metrics::EnergyConstants;
@@ -90,6 +91,8 @@ pub struct ControllerOverrides {
     pub n_p: Option<usize>,
     /// MPC control horizon N_c (moves).
     pub n_c: Option<usize>,
+    /// Threads of the MPC's linearisation (1 to 3 N_c); plans are the same for any count.
+    pub linearise_threads: Option<usize>,
     /// The FTESO's exponents: α of the homogeneous set (α, 2α − 1, 3α − 2), in (2/3, 1), or
     /// `"table2"` for Table 2's printed (0.5, 0.25, 0.125). Unset: α = 0.95.
     pub fteso_exponents: Option<FtesoExponents>,
@@ -258,6 +261,10 @@ impl ControllerOverrides {
         }
         if let Some(v) = self.n_c.filter(|v| !(1..=50).contains(v)) {
             return Err(invalid("controller.n_c", v as f64, "1 to 50"));
+        }
+        let columns = 3 * self.n_c.unwrap_or(MpcConfig::default().n_c);
+        if let Some(v) = self.linearise_threads.filter(|v| !(1..=columns).contains(v)) {
+            return Err(invalid("controller.linearise_threads", v as f64, "1 to 3 n_c"));
         }
         self.fteso_exponents.as_ref().map_or(Ok(()), |e| e.exponents().map(|_| ()))
     }
