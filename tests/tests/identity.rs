@@ -1,5 +1,6 @@
 //! In lockstep, `eddy up` flies exactly what `eddy mission` flies in one process:
-//! timeseries.csv byte for byte, metrics.json equal in every field but the solve times.
+//! timeseries.csv byte for byte, metrics.json equal in every field but the solve times; with
+//! blocking waits and with spinning ones (`wait = "spin"`, LESO-MPC's case).
 
 use std::fs;
 use std::path::Path;
@@ -10,8 +11,13 @@ use serde_json::Value;
 
 const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "200"];
 
-fn assert_identical(controller: &str) {
+/// The launch file of a stack whose services spin.
+const SPINNING: &str = "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
+
+fn assert_identical(controller: &str, spin: bool) {
     let run = Run::new();
+    let launch = run.dir.join("launch.toml");
+    fs::write(&launch, if spin { SPINNING } else { "" }).expect("writing the launch file");
     let mission = run.dir.join("mission");
     // Both at once: lockstep results do not depend on the load, and the stack's pipeline keeps
     // about one core busy, which leaves the other to the mission.
@@ -21,7 +27,7 @@ fn assert_identical(controller: &str) {
         .args(MISSION)
         .spawn()
         .expect("running eddy mission"));
-    let status = run.up(&["--mode", "lockstep", "--controller", controller]).args(MISSION).status().expect("running eddy up");
+    let status = run.up(&["--mode", "lockstep", "--controller", controller]).arg("--launch").arg(&launch).args(MISSION).status().expect("running eddy up");
     assert!(status.success(), "eddy up: {status}");
     let status = in_process.0.wait().expect("waiting for eddy mission");
     assert!(status.success(), "eddy mission: {status}");
@@ -55,15 +61,15 @@ fn metrics(dir: &Path) -> Value {
 
 #[test]
 fn fteso_mpc_flies_as_eddy_mission() {
-    assert_identical("fteso-mpc");
+    assert_identical("fteso-mpc", false);
 }
 
 #[test]
-fn leso_mpc_flies_as_eddy_mission() {
-    assert_identical("leso-mpc");
+fn leso_mpc_flies_as_eddy_mission_with_spinning_waits() {
+    assert_identical("leso-mpc", true);
 }
 
 #[test]
 fn mpc_flies_as_eddy_mission() {
-    assert_identical("mpc");
+    assert_identical("mpc", false);
 }

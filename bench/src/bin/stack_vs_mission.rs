@@ -1,6 +1,8 @@
 //! The price of running the controller as separate processes: the same lockstep mission
 //! through the stack (`eddy up --mode lockstep`) and in one process (`eddy mission`), timed
-//! back to back in one run, reported as a ratio, and checked to give byte-identical telemetry:
+//! back to back in one run, reported as ratios, and checked to give byte-identical telemetry.
+//! The stack runs twice per pair: with the default blocking waits and with `wait = "spin"` for
+//! the three services (the latency tool blocks in both):
 //!
 //! ```sh
 //! cargo build --release -p eddy-cli
@@ -61,25 +63,38 @@ fn timed(args: &Args, verb: &[&str], dir: &Path) -> anyhow::Result<f64> {
     Ok(wall)
 }
 
+/// The launch file of the spinning stack.
+const SPIN_LAUNCH: &str = "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
+
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (mission_dir, stack_dir) = (args.out.join("mission"), args.out.join("stack"));
-    let (mut best_mission, mut best_stack) = (f64::INFINITY, f64::INFINITY);
+    let dirs = [args.out.join("mission"), args.out.join("stack"), args.out.join("stack-spin")];
+    fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let spin_launch = args.out.join("spin.toml");
+    fs::write(&spin_launch, SPIN_LAUNCH)?;
+    let spin_launch = spin_launch.to_str().context("non-UTF-8 path")?;
+    let mut best = [f64::INFINITY; 3];
     for i in 0..args.repeat {
-        let m = timed(&args, &["mission", "--quiet"], &mission_dir)?;
-        let s = timed(&args, &["up", "--mode", "lockstep", "--run", &format!("bench-{}-{i}", std::process::id() % 10_000)], &stack_dir)?;
-        println!("pair {i}: eddy mission {m:.2} s, eddy up --mode lockstep {s:.2} s, ratio {:.3}", s / m);
-        best_mission = best_mission.min(m);
-        best_stack = best_stack.min(s);
+        let run = |kind: &str| format!("bench-{}-{kind}{i}", std::process::id() % 10_000);
+        let walls = [
+            timed(&args, &["mission", "--quiet"], &dirs[0])?,
+            timed(&args, &["up", "--mode", "lockstep", "--run", &run("b")], &dirs[1])?,
+            timed(&args, &["up", "--mode", "lockstep", "--launch", spin_launch, "--run", &run("s")], &dirs[2])?,
+        ];
+        let [m, b, s] = walls;
+        println!("pair {i}: eddy mission {m:.2} s, eddy up {b:.2} s (ratio {:.3}), spinning {s:.2} s (ratio {:.3})", b / m, s / m);
+        for (best, wall) in best.iter_mut().zip(walls) {
+            *best = best.min(wall);
+        }
     }
-    let same = fs::read(mission_dir.join("timeseries.csv"))? == fs::read(stack_dir.join("timeseries.csv"))?;
-    println!(
-        "{} / {}, {} s: best eddy mission {best_mission:.2} s, best eddy up {best_stack:.2} s, stack / mission = {:.3} (goal <= 1.10); timeseries.csv {}",
-        args.scenario,
-        args.controller,
-        args.duration,
-        best_stack / best_mission,
-        if same { "byte-identical" } else { "DIFFERENT" }
-    );
+    let mission = fs::read(dirs[0].join("timeseries.csv"))?;
+    let same = |dir: &Path| -> anyhow::Result<&str> {
+        Ok(if fs::read(dir.join("timeseries.csv"))? == mission { "byte-identical" } else { "DIFFERENT" })
+    };
+    let [m, b, s] = best;
+    println!("{} / {}, {} s, best of {} (goal <= 1.10):", args.scenario, args.controller, args.duration, args.repeat);
+    println!("  eddy mission {m:.2} s");
+    println!("  eddy up, blocking waits {b:.2} s: stack / mission = {:.3}; timeseries.csv {}", b / m, same(&dirs[1])?);
+    println!("  eddy up, spinning waits {s:.2} s: stack / mission = {:.3}; timeseries.csv {}", s / m, same(&dirs[2])?);
     Ok(())
 }

@@ -75,4 +75,8 @@ impl<T: Payload> Wakeable for Inbox<T> {
     fn listener(&self) -> &Listener {
         &self.listener
     }
+
+    fn has_samples(&self) -> Result<bool, IpcError> {
+        self.subscriber.has_samples().map_err(iceoryx("looking for samples"))
+    }
 }

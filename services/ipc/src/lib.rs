@@ -52,4 +52,4 @@ pub use outbox::Outbox;
 pub use run::{remove_run_files, RunName};
 pub use settings::StackSettings;
 pub use transport::{DeadNodes, StackServices, Transport};
-pub use waiter::{Fired, Listener, Waiter, Wakeable};
+pub use waiter::{Fired, Listener, WaitMode, Waiter, Wakeable};

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use eddy_ipc::{RunName, Transport};
+use eddy_ipc::{RunName, Transport, WaitMode, Waiter};
 use eddy_mission::{ControllerKind, MissionConfig, Scenario};
 
 pub use exit::Fault;
@@ -54,6 +54,10 @@ pub struct NodeArgs {
     /// Pin this process to one CPU core (index); unpinned by default
     #[arg(long)]
     pub cpu: Option<usize>,
+    /// How the process waits for its inputs: block (sleep until notified) or spin (poll,
+    /// yielding the core: a sample is seen within microseconds, a core stays busy; for lockstep)
+    #[arg(long, default_value = "block")]
+    pub wait: WaitMode,
 }
 
 impl NodeArgs {
@@ -72,6 +76,11 @@ impl NodeArgs {
         pin(self.cpu)?;
         let run = RunName::new(&self.run).map_err(|e| Fault::Config(format!("--run: {e}")))?;
         Transport::new(&run).map_err(Fault::transport)
+    }
+
+    /// The waiter of the process's inputs, as `--wait` says.
+    pub fn waiter(&self) -> Result<Waiter, Fault> {
+        Waiter::with_mode(self.wait).map_err(Fault::transport)
     }
 }
 

@@ -26,7 +26,7 @@ use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::time::{Duration, Instant};
 
-use eddy_ipc::{StackSettings, Waiter, Wakeable};
+use eddy_ipc::{StackSettings, Wakeable};
 use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement, Sample};
 use eddy_simulator::kinematics::eta_dot;
@@ -64,7 +64,7 @@ fn run(args: &Args) -> Result<(), Fault> {
     let mut measurements = transport.inbox::<Measurement>(&settings).map_err(Fault::transport)?;
     let mut estimates = transport.inbox::<Estimate>(&settings).map_err(Fault::transport)?;
     let mut commands = transport.outbox::<Command>(&settings).map_err(Fault::transport)?;
-    let waiter = Waiter::new().map_err(Fault::transport)?;
+    let waiter = args.node.waiter()?;
     let mut cycle = Cycle::default();
     while !shutdown.requested() {
         measurements.update_connections().map_err(Fault::transport)?;

@@ -11,7 +11,7 @@ mod resume;
 
 use std::collections::VecDeque;
 
-use eddy_ipc::{Outbox, StackSettings, Waiter};
+use eddy_ipc::{Outbox, StackSettings};
 use eddy_mission::stage::ObserverStage;
 use eddy_mission::swap::shadow_fault;
 use eddy_mission::MissionConfig;
@@ -142,7 +142,7 @@ fn run(args: &Args) -> Result<(), Fault> {
         None => {}
     }
     node.announce(&mut estimates)?;
-    let waiter = Waiter::new().map_err(Fault::transport)?;
+    let waiter = args.node.waiter()?;
     while !shutdown.requested() {
         measurements.update_connections().map_err(Fault::transport)?;
         estimates.update_connections().map_err(Fault::transport)?;

@@ -82,7 +82,7 @@ fn run(args: &Args) -> Result<(), Fault> {
             (ClockMode::Lockstep, false) => Some(transport.inbox(&settings).map_err(Fault::transport)?),
             _ => None,
         },
-        waiter: Waiter::new().map_err(Fault::transport)?,
+        waiter: args.node.waiter()?,
     };
     let mut recorder = Recorder::create(&args.out, args.node.mode)?;
     wait_for_peers(&ports, args, &shutdown)?;

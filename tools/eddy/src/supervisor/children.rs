@@ -326,7 +326,8 @@ impl Process {
     }
 }
 
-/// `<exe> node <role> --run R --scenario S --controller C --mode M [--duration D] [--cpu N]`,
+/// `<exe> node <role> --run R --scenario S --controller C --mode M [--duration D] [--cpu N]
+/// --wait W`,
 /// the role's own flags (an observer: `--generation G [--kind K]`, a restarted one
 /// `--resume [--resume-file F]`, a swap's new one also `--shadow-cycles N`), then the launch
 /// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]`.
@@ -352,6 +353,7 @@ fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<
     if let Some(cpu) = spec.cpu {
         cmd.args(["--cpu", &cpu.to_string()]);
     }
+    cmd.args(["--wait", spec.wait.name()]);
     match role {
         Role::Simulator => {
             cmd.arg("--out").arg(&plan.out).args(["--subscribers", &plan.measurement_subscribers().to_string()]);

@@ -7,6 +7,7 @@ use std::fmt::Display;
 
 use eddy_mission::swap::{SwapPlan, MAX_SHADOW_CYCLES};
 use eddy_mission::{ControllerKind, Scenario};
+use eddy_ipc::WaitMode;
 use eddy_runtime::ClockMode;
 use serde::{Deserialize, Deserializer};
 
@@ -58,6 +59,9 @@ pub struct Processes {
 pub struct ProcessSpec {
     pub enabled: bool,
     pub cpu: Option<usize>,
+    /// How a service waits for its inputs (the latency tool always blocks).
+    #[serde(deserialize_with = "wait")]
+    pub wait: WaitMode,
     /// Unset: the role's default, filled in by [`Launch::validate`].
     pub restart: Option<Restart>,
     pub max_restarts: u32,
@@ -68,7 +72,7 @@ pub struct ProcessSpec {
 
 impl Default for ProcessSpec {
     fn default() -> Self {
-        Self { enabled: true, cpu: None, restart: None, max_restarts: 3, window_s: 60.0, backoff_ms: 200, args: Vec::new() }
+        Self { enabled: true, cpu: None, wait: WaitMode::Block, restart: None, max_restarts: 3, window_s: 60.0, backoff_ms: 200, args: Vec::new() }
     }
 }
 
@@ -163,6 +167,9 @@ impl ProcessSpec {
         if let Some(cpu) = self.cpu.filter(|c| *c >= cores) {
             return Err(format!("cpu = {cpu}: this machine has cores 0 … {}", cores - 1));
         }
+        if role == Role::Latency && self.wait == WaitMode::Spin {
+            return Err("wait = \"spin\": the latency tool always blocks (it is off the cycle's path)".into());
+        }
         if self.max_restarts > 100 {
             return Err(format!("max_restarts = {}: must be 0 … 100", self.max_restarts));
         }
@@ -192,6 +199,10 @@ fn syntax_error(text: &str, e: &toml::de::Error) -> String {
 }
 
 fn controller<'de, D: Deserializer<'de>>(d: D) -> Result<ControllerKind, D::Error> {
+    parse_with(d, str::parse)
+}
+
+fn wait<'de, D: Deserializer<'de>>(d: D) -> Result<WaitMode, D::Error> {
     parse_with(d, str::parse)
 }
 
@@ -237,6 +248,8 @@ mod tests {
             ("[run]\nmode = \"fast\"\n", "mode = \"fast\""),
             ("[processes.observer]\nwindow_s = 0\n", "processes.observer.window_s"),
             ("[processes.mpc]\nmax_restarts = -1\n", "max_restarts = -1"),
+            ("[processes.mpc]\nwait = \"busy\"\n", "wait = \"busy\""),
+            ("[processes.latency]\nwait = \"spin\"\n", "processes.latency.wait"),
             ("[processes.simulator]\nrestart = \"on-failure\"\n", "processes.simulator.restart"),
             ("[processes.latency]\nrestart = \"on-failure\"\n", "processes.latency.restart"),
             ("[processes.mpc]\nenabled = false\n", "processes.mpc.enabled"),
