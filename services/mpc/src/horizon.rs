@@ -90,24 +90,15 @@ impl<'a> Problem<'a> {
 
     /// ∂err/∂z by forward differences into `jac` (column-major), each column re-simulated from
     /// the move's first step. The columns are dealt round-robin to one thread per `scratch`
-    /// candidate (this one and `scratch.len() − 1` scoped threads); a column's arithmetic does
-    /// not depend on which thread computes it, so the result is the same for any thread count.
+    /// candidate ([`in_parallel`]); a column's arithmetic does not depend on which thread
+    /// computes it, so the result is the same for any thread count.
     pub(crate) fn linearise(&self, base: &Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
         let threads = scratch.len();
         let mut shares: Vec<Vec<(usize, &mut [f64])>> = (0..threads).map(|_| Vec::new()).collect();
         for (k, col) in jac.chunks_exact_mut(base.err.len()).enumerate() {
             shares[k % threads].push((k, col));
         }
-        std::thread::scope(|s| {
-            let mut work = shares.into_iter().zip(scratch.iter_mut());
-            let own = work.next();
-            for (columns, scratch) in work {
-                s.spawn(move || self.jacobian_columns(base, scratch, columns));
-            }
-            if let Some((columns, scratch)) = own {
-                self.jacobian_columns(base, scratch, columns);
-            }
-        });
+        in_parallel(shares.into_iter().zip(scratch.iter_mut()), |(columns, scratch)| self.jacobian_columns(base, scratch, columns));
     }
 
     /// The columns `k` of ∂err/∂z; `scratch` is overwritten. The step points toward z = 0, away
@@ -135,3 +126,19 @@ impl<'a> Problem<'a> {
     }
 }
 
+
+/// Runs `work` on every item at once: the first on this thread, each other on a scoped thread of
+/// its own; returns when all are done.
+pub(crate) fn in_parallel<T: Send>(items: impl IntoIterator<Item = T>, work: impl Fn(T) + Sync) {
+    std::thread::scope(|s| {
+        let mut items = items.into_iter();
+        let own = items.next();
+        for item in items {
+            let work = &work;
+            s.spawn(move || work(item));
+        }
+        if let Some(item) = own {
+            work(item);
+        }
+    });
+}

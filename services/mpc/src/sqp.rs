@@ -11,7 +11,7 @@ use eddy_simulator::{Actuators, Remus100};
 use crate::condense::{Iterate, QpData};
 use crate::config::{MpcConfig, MpcConfigError};
 use crate::cost::{Weights, N_ERR};
-use crate::horizon::{Candidate, Problem};
+use crate::horizon::{in_parallel, Candidate, Problem};
 use crate::plan::Moves;
 use crate::prediction::Predictor;
 use crate::qp::{Qp, QpFailure};
@@ -21,7 +21,7 @@ use crate::{MpcInput, MpcOutput, MpcStatus, PhaseTimes};
 /// Levenberg-Marquardt damping levels tried in turn, relative to the Hessian's largest diagonal.
 const DAMPING: [f64; 4] = [0.0, 1e-3, 1e-1, 10.0];
 /// Backtracking line search: step fractions 1, ½, …, 2^−(LINE_SEARCH_TRIALS−1).
-const LINE_SEARCH_TRIALS: u32 = 5;
+const LINE_SEARCH_TRIALS: usize = 5;
 
 /// How one cycle's iterations ended.
 enum Outcome {
@@ -37,8 +37,7 @@ pub struct Mpc {
     qp_data: QpData,
     qp: Qp,
     current: Candidate,
-    trial: Candidate,
-    /// One scratch candidate per linearisation thread.
+    /// One scratch candidate per thread: the finite differences' and the line search's trials.
     scratch: Vec<Candidate>,
     /// The shifted previous plan: the start of the iterations and the fallback.
     shifted: Vec<f64>,
@@ -66,7 +65,6 @@ impl Mpc {
             predictor,
             qp,
             current: Candidate::new(&config),
-            trial: Candidate::new(&config),
             scratch: (0..config.linearise_threads).map(|_| Candidate::new(&config)).collect(),
             shifted: vec![0.0; 3 * config.n_c],
             step: vec![0.0; 3 * config.n_c],
@@ -125,7 +123,6 @@ impl Mpc {
                 qp_data: &mut self.qp_data,
                 qp: &mut self.qp,
                 current: &mut self.current,
-                trial: &mut self.trial,
                 scratch: &mut self.scratch,
                 step: &mut self.step,
                 jac: &mut self.jac,
@@ -170,7 +167,6 @@ struct Parts<'a> {
     qp_data: &'a mut QpData,
     qp: &'a mut Qp,
     current: &'a mut Candidate,
-    trial: &'a mut Candidate,
     scratch: &'a mut [Candidate],
     step: &'a mut Vec<f64>,
     jac: &'a mut Vec<f64>,
@@ -227,20 +223,23 @@ fn damped_step(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> Resu
 }
 
 /// Tries z + α δz for α = 1, ½, …; the first that lowers the cost becomes `p.current`.
-/// Returns the accepted α.
+/// Returns the accepted α. The trials are evaluated as many at a time as there are threads
+/// ([`in_parallel`]), and the first in that order is taken: the same α as one at a time.
 fn line_search(p: &mut Parts, problem: &Problem) -> Option<f64> {
-    let mut alpha = 1.0;
-    for _ in 0..LINE_SEARCH_TRIALS {
-        for ((t, z), s) in p.trial.z.iter_mut().zip(&p.current.z).zip(p.step.iter()) {
-            *t = z + alpha * s;
+    let alphas: [f64; LINE_SEARCH_TRIALS] = std::array::from_fn(|i| 0.5f64.powi(i as i32));
+    for batch in alphas.chunks(p.scratch.len()) {
+        let trials = &mut p.scratch[..batch.len()];
+        for (trial, &alpha) in trials.iter_mut().zip(batch) {
+            for ((t, z), s) in trial.z.iter_mut().zip(&p.current.z).zip(p.step.iter()) {
+                *t = z + alpha * s;
+            }
+            problem.moves.project(&problem.u0, &mut trial.z);
         }
-        problem.moves.project(&problem.u0, &mut p.trial.z);
-        problem.evaluate(p.trial);
-        if p.trial.cost < p.current.cost {
-            std::mem::swap(p.current, p.trial);
-            return Some(alpha);
+        in_parallel(trials.iter_mut(), |trial| problem.evaluate(trial));
+        if let Some(i) = trials.iter().position(|t| t.cost < p.current.cost) {
+            std::mem::swap(p.current, &mut trials[i]);
+            return Some(batch[i]);
         }
-        alpha *= 0.5;
     }
     None
 }
