@@ -181,8 +181,11 @@ pub struct MpcConfig {
     /// SQP iterations per cycle. Default real-time iteration (≈ 2 ms per cycle here); the
     /// paper's full SQP costs ≈ 6 ms median and up to ≈ 160 ms on a bad cycle.
     pub mode: SqpMode,
-    /// Optional wall-clock budget per cycle: no SQP iteration starts after it has elapsed.
-    /// `None` (default) keeps results reproducible: only iteration counts limit the work.
+    /// Optional wall-clock budget per cycle: no SQP iteration, Levenberg-Marquardt level or
+    /// line-search batch starts after it has elapsed, and each QP is limited to it; the cycle
+    /// then sends the best plan so far (status `TimeBudget`). `None` (default) keeps results
+    /// reproducible: only iteration counts limit the work. The MPC service sets 30 ms in
+    /// realtime mode.
     pub time_budget: Option<Duration>,
 }
 

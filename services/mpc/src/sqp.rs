@@ -119,7 +119,7 @@ impl Mpc {
             let problem = Problem::new(&self.predictor, &self.moves, &self.config.soft, input, u0, weights);
             let mut parts = Parts {
                 mode_limits: self.config.mode.limits(),
-                budget: self.config.time_budget,
+                deadline: self.config.time_budget.map(|b| started + b),
                 qp_data: &mut self.qp_data,
                 qp: &mut self.qp,
                 current: &mut self.current,
@@ -127,7 +127,7 @@ impl Mpc {
                 step: &mut self.step,
                 jac: &mut self.jac,
             };
-            iterate(&mut parts, &problem, started, &mut times)
+            iterate(&mut parts, &problem, &mut times)
         } else {
             (Outcome::Failed, 0)
         };
@@ -163,13 +163,22 @@ impl Mpc {
 /// The mutable state the iterations work on.
 struct Parts<'a> {
     mode_limits: (u32, f64),
-    budget: Option<Duration>,
+    /// The end of the cycle's time budget, if it has one.
+    deadline: Option<Instant>,
     qp_data: &'a mut QpData,
     qp: &'a mut Qp,
     current: &'a mut Candidate,
     scratch: &'a mut [Candidate],
     step: &'a mut Vec<f64>,
     jac: &'a mut Vec<f64>,
+}
+
+impl Parts<'_> {
+    /// Whether the cycle's time budget has run out: no further iteration, damping level or
+    /// line-search batch starts.
+    fn over_budget(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
 }
 
 fn timed<T>(slot: &mut Duration, f: impl FnOnce() -> T) -> T {
@@ -181,14 +190,14 @@ fn timed<T>(slot: &mut Duration, f: impl FnOnce() -> T) -> T {
 
 /// The SQP iterations from `p.current.z` (already shifted and projected); returns the outcome
 /// and the number of QP steps taken.
-fn iterate(p: &mut Parts, problem: &Problem, started: Instant, times: &mut PhaseTimes) -> (Outcome, u32) {
+fn iterate(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> (Outcome, u32) {
     let (max_iter, tol) = p.mode_limits;
     timed(&mut times.simulate, || problem.evaluate(p.current));
     if !p.current.cost.is_finite() {
         return (Outcome::Failed, 0);
     }
     for it in 0..max_iter {
-        if it > 0 && p.budget.is_some_and(|b| started.elapsed() >= b) {
+        if it > 0 && p.over_budget() {
             return (Outcome::Usable(MpcStatus::TimeBudget), it);
         }
         timed(&mut times.linearise, || problem.linearise(p.current, p.scratch, p.jac));
@@ -210,7 +219,10 @@ fn iterate(p: &mut Parts, problem: &Problem, started: Instant, times: &mut Phase
 /// lowers the cost, Levenberg-Marquardt steps of growing damping. Returns the largest entry of
 /// the step taken, `None` if none was.
 fn damped_step(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> Result<Option<f64>, QpFailure> {
-    for mu in DAMPING {
+    for (level, mu) in DAMPING.into_iter().enumerate() {
+        if level > 0 && p.over_budget() {
+            return Err(QpFailure::TimeLimit);
+        }
         p.qp_data.damp(mu);
         let x = timed(&mut times.qp, || p.qp.solve(p.qp_data))?;
         let n = p.step.len();
@@ -227,7 +239,10 @@ fn damped_step(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> Resu
 /// ([`in_parallel`]), and the first in that order is taken: the same α as one at a time.
 fn line_search(p: &mut Parts, problem: &Problem) -> Option<f64> {
     let alphas: [f64; LINE_SEARCH_TRIALS] = std::array::from_fn(|i| 0.5f64.powi(i as i32));
-    for batch in alphas.chunks(p.scratch.len()) {
+    for (b, batch) in alphas.chunks(p.scratch.len()).enumerate() {
+        if b > 0 && p.over_budget() {
+            return None;
+        }
         let trials = &mut p.scratch[..batch.len()];
         for (trial, &alpha) in trials.iter_mut().zip(batch) {
             for ((t, z), s) in trial.z.iter_mut().zip(&p.current.z).zip(p.step.iter()) {

@@ -125,3 +125,25 @@ fn invalid_input_falls_back_to_the_shifted_plan() {
     // With single-step shifts inside 3-step moves, the shifted plan keeps its first command.
     assert_eq!(mpc.plan()[0], before[0]);
 }
+
+/// A cycle over its time budget stops at the next phase boundary and sends the best plan so
+/// far: status TimeBudget, within the constraints, never a failure. A budget of 1 ns is over
+/// before the first QP.
+#[test]
+fn an_exhausted_time_budget_ends_the_cycle_with_a_feasible_plan() {
+    let full = SqpMode::Full { max_iter: 50, tol: 1e-12 };
+    for mode in [SqpMode::RealTimeIteration, full] {
+        let config = MpcConfig { mode, time_budget: Some(std::time::Duration::from_nanos(1)), ..MpcConfig::default() };
+        let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
+        let plant = common::plant_on_line();
+        let reference = common::line_reference(plant.state(), &config);
+        let input = MpcInput { x_hat: *plant.state(), d_hat: Vector6::zeros(), current: Vector3::zeros(), actuators: plant.actuators(), reference: &reference };
+        for cycle in 0..3 {
+            let out = mpc.solve(&input);
+            assert_eq!(out.status, MpcStatus::TimeBudget, "{mode:?} cycle {cycle}");
+            assert!(out.sqp_iterations <= 1, "{mode:?}: {} iterations after the budget", out.sqp_iterations);
+            assert_feasible(&config, mpc.plan(), input.actuators, "over budget");
+        }
+        assert_eq!(mpc.failures(), 0);
+    }
+}

@@ -42,6 +42,11 @@ pub struct Args {
     /// (ms) [default: 1000 in lockstep, 10 in realtime]
     #[arg(long)]
     pub estimate_timeout_ms: Option<u64>,
+    /// Wall-clock budget of one MPC cycle (ms): no damping level or line-search trial starts
+    /// after it, the plan found so far is sent (status TimeBudget); 0: none [default: none in
+    /// lockstep, so that runs are reproducible; 30 in realtime, within the 50 ms period]
+    #[arg(long)]
+    pub time_budget_ms: Option<u64>,
     /// Testing: sleep this long (ms) in every cycle before sending, to inject latency
     #[arg(long, default_value_t = 0)]
     pub inject_delay_ms: u64,
@@ -53,7 +58,12 @@ pub fn main(args: &Args) -> std::process::ExitCode {
 
 fn run(args: &Args) -> Result<(), Fault> {
     let shutdown = Shutdown::install()?;
-    let config = args.node.mission_config()?;
+    let mut config = args.node.mission_config()?;
+    let budget_ms = args.time_budget_ms.unwrap_or(match args.node.mode {
+        ClockMode::Lockstep => 0,
+        ClockMode::Realtime => 30,
+    });
+    config.mpc.time_budget = (budget_ms > 0).then(|| Duration::from_millis(budget_ms));
     let mut stage = config.controller_stage().map_err(|e| Fault::Config(e.to_string()))?;
     let timeout = Duration::from_millis(args.estimate_timeout_ms.unwrap_or(match args.node.mode {
         ClockMode::Lockstep => 1000,
