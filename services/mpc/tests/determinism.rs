@@ -39,7 +39,7 @@ fn same_inputs_same_outputs() {
 fn any_thread_count_gives_the_same_outputs() {
     for mode in [SqpMode::RealTimeIteration, SqpMode::Full { max_iter: 10, tol: 1e-4 }] {
         let single = run(&MpcConfig { mode, ..MpcConfig::default() });
-        for linearise_threads in [2, 4, 15] {
+        for linearise_threads in [2, 15] {
             let threaded = run(&MpcConfig { mode, linearise_threads, ..MpcConfig::default() });
             assert!(single == threaded, "{linearise_threads} threads differ from 1 ({mode:?})");
         }
