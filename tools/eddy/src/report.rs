@@ -8,7 +8,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context};
 use eddy_mission::{telemetry, MetricsSummary, Scenario, TelemetryRow};
-use eddy_mpc::PhaseTimes;
+use eddy_mpc::{MpcStatus, PhaseTimes};
 use serde::{Deserialize, Serialize};
 
 use crate::output;
@@ -53,6 +53,9 @@ pub struct MetricsFile {
     pub solve_ms: SolveStats,
     pub sqp_iterations_mean: f64,
     pub mpc_failures: u64,
+    /// Cycles whose MPC stopped at its time budget (status TimeBudget: the plan so far was
+    /// sent); always 0 without a budget (lockstep, `eddy mission`).
+    pub mpc_budget_cycles: u64,
 }
 
 /// What `eddy up` reads of a stack run's `run.json` (the simulator service writes it).
@@ -93,6 +96,7 @@ impl MissionLog {
             },
             sqp_iterations_mean: self.rows.iter().map(|r| f64::from(r.sqp_iterations)).sum::<f64>() / n,
             mpc_failures: self.mpc_failures,
+            mpc_budget_cycles: self.rows.iter().filter(|r| r.mpc_status == MpcStatus::TimeBudget as u32).count() as u64,
         }
     }
 

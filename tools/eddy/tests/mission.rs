@@ -43,7 +43,7 @@ fn the_same_mission_twice_gives_byte_identical_results() {
     }
     let m = metrics_without_timing(&a);
     for key in ["scenario", "controller", "completed", "mission_time_s", "steps", "rmse_m", "iae_ms", "max_cross_track_m",
-        "depth_rmse_m", "e_prop_j", "e_steer_rad2s", "e_total_j", "eta_prop", "k_s", "sqp_iterations_mean", "mpc_failures"] {
+        "depth_rmse_m", "e_prop_j", "e_steer_rad2s", "e_total_j", "eta_prop", "k_s", "sqp_iterations_mean", "mpc_failures", "mpc_budget_cycles"] {
         assert!(m.get(key).is_some(), "metrics.json lacks {key}");
     }
 }
