@@ -126,19 +126,19 @@ impl<'a> Problem<'a> {
     }
 }
 
-
 /// Runs `work` on every item at once: the first on this thread, each other on a scoped thread of
 /// its own; returns when all are done.
 pub(crate) fn in_parallel<T: Send>(items: impl IntoIterator<Item = T>, work: impl Fn(T) + Sync) {
+    let mut items = items.into_iter().peekable();
+    let Some(own) = items.next() else { return };
+    if items.peek().is_none() {
+        return work(own); // one item (one thread): no scope to set up on the cycle's path
+    }
     std::thread::scope(|s| {
-        let mut items = items.into_iter();
-        let own = items.next();
         for item in items {
             let work = &work;
             s.spawn(move || work(item));
         }
-        if let Some(item) = own {
-            work(item);
-        }
+        work(own);
     });
 }
