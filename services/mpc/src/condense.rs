@@ -33,6 +33,8 @@ pub(crate) struct QpData {
     pub(crate) b: Vec<f64>,
     /// P's undamped diagonal on the moves, for the Levenberg-Marquardt damping.
     diagonal: Vec<f64>,
+    /// W G: the Jacobian's columns weighted by the tracking weights (scratch).
+    weighted: Vec<f64>,
 }
 
 /// What one condensing needs from the SQP iterate.
@@ -51,7 +53,7 @@ impl QpData {
         let nz = moves.n_vars();
         let n = nz + N_SOFT;
         let m = 4 * nz + 3 * N_SOFT;
-        let mut data = Self { n, m, nz, p: vec![0.0; n * n], q: vec![0.0; n], a: vec![0.0; m * n], b: vec![0.0; m], diagonal: vec![0.0; nz] };
+        let mut data = Self { n, m, nz, p: vec![0.0; n * n], q: vec![0.0; n], a: vec![0.0; m * n], b: vec![0.0; m], diagonal: vec![0.0; nz], weighted: Vec::new() };
         data.set_constant_rows();
         data
     }
@@ -93,24 +95,32 @@ impl QpData {
 
     /// Fills P, q, soft rows of A and b for one SQP iteration.
     pub(crate) fn assemble(&mut self, it: &Iterate, w: &Weights, moves: &Moves, soft: &SoftLimits) {
-        self.hessian_and_gradient(it, w);
+        self.hessian_and_gradient(it, w, moves);
         self.input_bounds(it, moves);
         self.soft_rows(it, soft);
     }
 
-    fn hessian_and_gradient(&mut self, it: &Iterate, w: &Weights) {
+    /// P_zz and q_z. Column k of G is zero above its move's first step, so each product starts
+    /// at the later of its two columns' first rows; the weighted columns W G are formed once.
+    fn hessian_and_gradient(&mut self, it: &Iterate, w: &Weights, moves: &Moves) {
         let (n, nz, rows) = (self.n, self.nz, it.err.len());
         let col = |k: usize| &it.jac[k * rows..(k + 1) * rows];
-        let weighted_dot = |x: &[f64], y: &[f64]| -> f64 {
-            x.iter().zip(y).enumerate().map(|(r, (a, b))| w.tracking[r % N_ERR] * a * b).sum()
-        };
+        let first_row = |k: usize| N_ERR * moves.start(k / 3);
+        self.weighted.resize(nz * rows, 0.0);
+        for (k, wk) in self.weighted.chunks_exact_mut(rows).enumerate() {
+            for (r, (o, g)) in wk.iter_mut().zip(col(k)).enumerate() {
+                *o = w.tracking[r % N_ERR] * g;
+            }
+        }
+        let dot = |x: &[f64], y: &[f64], from: usize| -> f64 { x[from..].iter().zip(&y[from..]).map(|(a, b)| a * b).sum() };
         for k in 0..nz {
+            let wk = &self.weighted[k * rows..(k + 1) * rows];
             for l in k..nz {
-                self.p[k * n + l] = 2.0 * weighted_dot(col(k), col(l));
+                self.p[k * n + l] = 2.0 * dot(wk, col(l), first_row(l));
             }
             self.p[k * n + k] += 2.0 * w.effort[k % 3];
             self.diagonal[k] = self.p[k * n + k];
-            self.q[k] = 2.0 * (weighted_dot(col(k), it.err) + w.effort[k % 3] * it.z[k]);
+            self.q[k] = 2.0 * (dot(wk, it.err, first_row(k)) + w.effort[k % 3] * it.z[k]);
         }
     }
 
