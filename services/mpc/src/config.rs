@@ -134,6 +134,13 @@ pub struct MpcConfig {
     /// within 0.2 mm of 50 over the 12 s horizon in a 2 m/s cross-current (3: 0.03 mm); the
     /// lumped prediction is kept stable by the adaptive count. Paper layout 2 (25 ms).
     pub pred_substeps: u32,
+    /// The fewest RK4 sub-steps per prediction step of the finite-difference linearisation's
+    /// simulations (the plan and its perturbed copies; the cost and the line search keep
+    /// `pred_substeps`); more when the state now needs them for RK4's stability, as for the
+    /// prediction. At most `pred_substeps`, which gives the exact Jacobian of the cost's
+    /// prediction. Default 1: half the linearisation's arithmetic, for a Jacobian within RK4's
+    /// O(h⁴) of the 2-sub-step one (measured in the README). Paper layout: 2.
+    pub linearise_substeps: u32,
     /// Length of each move in prediction steps, `n_c` entries. Default [3, 6, 12, 18, 21]: the
     /// moves start at 0, 0.6, 1.8, 4.2 and 7.8 s and cover the horizon, so the open-loop
     /// unstable yaw (≈ +1 s⁻¹) is not predicted for 9 s on a held input. Paper: [1; 5].
@@ -197,6 +204,7 @@ impl Default for MpcConfig {
             ts: 0.05,
             pred_dt: 0.2,
             pred_substeps: 2,
+            linearise_substeps: 1,
             move_blocks: vec![3, 6, 12, 18, 21],
             linearise_threads: 1,
             prediction: Prediction::CurrentEstimate,
@@ -246,6 +254,7 @@ impl MpcConfig {
         Self {
             pred_dt: 0.05,
             pred_substeps: 2,
+            linearise_substeps: 2,
             move_blocks: vec![1; 5],
             prediction: Prediction::LumpedDisturbance,
             disturbance_frame: DisturbanceFrame::Earth,
@@ -271,6 +280,8 @@ impl MpcConfig {
         check("ts", positive(self.ts), self.ts, "finite and > 0")?;
         check("pred_dt", positive(self.pred_dt), self.pred_dt, "finite and > 0")?;
         check("pred_substeps", self.pred_substeps >= 1, self.pred_substeps, ">= 1")?;
+        let lin = self.linearise_substeps;
+        check("linearise_substeps", (1..=self.pred_substeps).contains(&lin), lin, "1 to pred_substeps")?;
         self.validate_moves()?;
         let columns = 3 * self.n_c;
         check("linearise_threads", (1..=columns).contains(&self.linearise_threads), self.linearise_threads, "1 to 3 n_c")?;

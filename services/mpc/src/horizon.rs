@@ -11,6 +11,12 @@ use crate::{MpcInput, RefPoint};
 
 /// Forward-difference step in the normalised moves (2e-4 N of thrust, 3.5e-7 rad of fin).
 const FD_STEP: f64 = 1e-6;
+/// Largest difference of any tracking-error component (m, rad, m/s) between the coarse
+/// linearisation grid's trajectory and the cost's for the coarse one to be used: it catches
+/// the coarse RK4 leaving its stability region somewhere along the horizon (its trajectory then
+/// grows without bound), not its accuracy (measured over current30: 0.1–0.4 m of position
+/// after the 12 s horizon, the Jacobian's entries a few per cent of that).
+const COARSE_TOLERANCE: f64 = 1.0;
 
 /// The per-cycle problem: everything that stays fixed during one cycle's SQP iterations.
 pub(crate) struct Problem<'a> {
@@ -79,31 +85,56 @@ impl<'a> Problem<'a> {
 
     /// Simulates the candidate's plan and evaluates its cost.
     pub(crate) fn evaluate(&self, c: &mut Candidate) {
+        self.simulate(c, self.predictor.substeps());
+        c.cost = merit(&c.err, &c.z, &self.weights, self.soft);
+    }
+
+    /// The candidate's commands, trajectory and tracking errors in `substeps` RK4 steps per
+    /// prediction step.
+    fn simulate(&self, c: &mut Candidate, substeps: u32) {
         self.moves.absolute(&self.u0, &c.z, &mut c.absolute);
         self.moves.physical(&c.absolute, &mut c.commands);
         c.traj.states[0] = self.x0;
         c.traj.actuators[0] = self.a0;
-        self.predictor.simulate(&mut c.traj, 0, &c.commands, |i| self.moves.move_of_step(i));
+        self.predictor.simulate(&mut c.traj, 0, substeps, &c.commands, |i| self.moves.move_of_step(i));
         tracking_errors(&c.traj, &self.origin, self.reference, 0, &mut c.err);
-        c.cost = merit(&c.err, &c.z, &self.weights, self.soft);
     }
 
     /// ∂err/∂z by forward differences into `jac` (column-major), each column re-simulated from
-    /// the move's first step. The columns are dealt round-robin to one thread per `scratch`
-    /// candidate ([`in_parallel`]); a column's arithmetic does not depend on which thread
-    /// computes it, so the result is the same for any thread count.
-    pub(crate) fn linearise(&self, base: &Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
+    /// the move's first step, around [`Problem::linearisation_base`]. The columns are dealt
+    /// round-robin to one thread per `scratch` candidate ([`in_parallel`]); a column's
+    /// arithmetic does not depend on which thread computes it, so the result is the same for
+    /// any thread count.
+    pub(crate) fn linearise(&self, base: &Candidate, coarse: &mut Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
+        let (base, substeps) = self.linearisation_base(base, coarse);
         let threads = scratch.len();
         let mut shares: Vec<Vec<(usize, &mut [f64])>> = (0..threads).map(|_| Vec::new()).collect();
         for (k, col) in jac.chunks_exact_mut(base.err.len()).enumerate() {
             shares[k % threads].push((k, col));
         }
-        in_parallel(shares.into_iter().zip(scratch.iter_mut()), |(columns, scratch)| self.jacobian_columns(base, scratch, columns));
+        in_parallel(shares.into_iter().zip(scratch.iter_mut()), |(columns, scratch)| {
+            self.jacobian_columns(base, substeps, scratch, columns)
+        });
+    }
+
+    /// The trajectory the differences are taken around, and its sub-steps: with fewer
+    /// linearisation sub-steps than the cost's, `base`'s plan re-simulated on that coarser grid
+    /// into `coarse`, unless that trajectory strays from `base`'s by more than
+    /// [`COARSE_TOLERANCE`]; otherwise `base` itself.
+    fn linearisation_base<'b>(&self, base: &'b Candidate, coarse: &'b mut Candidate) -> (&'b Candidate, u32) {
+        let (substeps, fine) = (self.predictor.linearise_substeps(), self.predictor.substeps());
+        if substeps == fine {
+            return (base, fine);
+        }
+        coarse.z.copy_from_slice(&base.z);
+        self.simulate(coarse, substeps);
+        let agrees = coarse.err.iter().zip(&base.err).all(|(c, b)| (c - b).abs() <= COARSE_TOLERANCE);
+        if agrees { (coarse, substeps) } else { (base, fine) }
     }
 
     /// The columns `k` of ∂err/∂z; `scratch` is overwritten. The step points toward z = 0, away
     /// from the slew limit's kink.
-    fn jacobian_columns(&self, base: &Candidate, scratch: &mut Candidate, columns: Vec<(usize, &mut [f64])>) {
+    fn jacobian_columns(&self, base: &Candidate, substeps: u32, scratch: &mut Candidate, columns: Vec<(usize, &mut [f64])>) {
         for (k, col) in columns {
             let (j, a) = (k / 3, k % 3);
             let from = self.moves.start(j);
@@ -115,7 +146,7 @@ impl<'a> Problem<'a> {
                 *cmd = Actuators::from_array(v);
             }
             scratch.traj.copy_prefix(&base.traj, from);
-            self.predictor.simulate(&mut scratch.traj, from, &scratch.commands, |i| self.moves.move_of_step(i));
+            self.predictor.simulate(&mut scratch.traj, from, substeps, &scratch.commands, |i| self.moves.move_of_step(i));
             tracking_errors(&scratch.traj, &self.origin, self.reference, from, &mut scratch.err);
             col[..N_ERR * from].fill(0.0);
             for (r, g) in col.iter_mut().enumerate().skip(N_ERR * from) {
@@ -141,4 +172,47 @@ pub(crate) fn in_parallel<T: Send>(items: impl IntoIterator<Item = T>, work: imp
         }
         work(own);
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use eddy_simulator::{Remus100, Remus100Params};
+    use nalgebra::{Vector3, Vector6};
+
+    use super::*;
+
+    /// ∂err/∂z of a turning, diving plan in a 1 m/s cross-current, linearised on `substeps`.
+    fn jacobian(substeps: u32) -> Vec<f64> {
+        let config = MpcConfig { linearise_substeps: substeps, ..MpcConfig::default() };
+        let current = Vector3::new(0.0, 1.0, 0.0);
+        let x0 = State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.5, 0.0, 0.0, 0.0, 0.0, 0.0) };
+        let a0 = Actuators::new(4.0, 0.0, 0.0);
+        let mut predictor = Predictor::new(Remus100::new(Remus100Params::default()), &config);
+        predictor.set_disturbance(&Vector6::zeros(), &current, &x0, &a0);
+        let moves = Moves::new(&config);
+        let reference: Vec<RefPoint> = (1..=config.n_p)
+            .map(|i| RefPoint { eta_ref: Vector6::new(0.3 * i as f64, 0.0, 50.0, 0.0, 0.0, 0.0), ..RefPoint::default() })
+            .collect();
+        let input = MpcInput { x_hat: x0, d_hat: Vector6::zeros(), current, actuators: a0, reference: &reference };
+        let weights = Weights { tracking: [1.0; N_ERR], effort: [1.0; 3] };
+        let problem = Problem::new(&predictor, &moves, &config.soft, &input, [0.25, 0.0, 0.0], weights);
+        let mut base = Candidate::new(&config);
+        base.z = (0..base.z.len()).map(|k| [0.02, 0.1, -0.15][k % 3] / (1 + k / 3) as f64).collect();
+        problem.evaluate(&mut base);
+        let (mut coarse, mut scratch) = (Candidate::new(&config), [Candidate::new(&config)]);
+        let mut jac = vec![0.0; base.z.len() * base.err.len()];
+        problem.linearise(&base, &mut coarse, &mut scratch, &mut jac);
+        jac
+    }
+
+    /// The one-sub-step linearisation (the default) is the two-sub-step (exact) Jacobian to
+    /// within RK4's error: largest entry difference 1e-3 of the largest entry.
+    #[test]
+    fn coarse_linearisation_matches_the_exact_jacobian() {
+        let (coarse, exact) = (jacobian(1), jacobian(2));
+        let scale = exact.iter().fold(0f64, |m, g| m.max(g.abs()));
+        let worst = coarse.iter().zip(&exact).fold(0f64, |m, (c, e)| m.max((c - e).abs()));
+        assert!(scale > 1.0, "a degenerate Jacobian (largest entry {scale})");
+        assert!(worst < 1e-3 * scale, "differs by {worst} (largest entry {scale})");
+    }
 }

@@ -52,9 +52,12 @@ pub(crate) struct Predictor {
     /// differences must see the model's slope at the range's edge.
     limits: ActuatorLimits,
     dt: f64,
-    /// The configured RK4 sub-steps per prediction step, and this cycle's (at least as many).
+    /// The configured fewest RK4 sub-steps per prediction step of the cost's and of the
+    /// linearisation's simulations, and this cycle's (at least as many).
     min_substeps: u32,
     substeps: u32,
+    min_linearise_substeps: u32,
+    linearise_substeps: u32,
     frame: DisturbanceFrame,
     prediction: Prediction,
     residual_gain: f64,
@@ -74,6 +77,8 @@ impl Predictor {
             dt: c.pred_dt,
             min_substeps: c.pred_substeps,
             substeps: c.pred_substeps,
+            min_linearise_substeps: c.linearise_substeps,
+            linearise_substeps: c.linearise_substeps,
             frame: c.disturbance_frame,
             prediction: c.prediction,
             residual_gain: c.residual_gain,
@@ -93,12 +98,13 @@ impl Predictor {
             }
         };
         self.d_nu = nu_from_eta_dot(&x0.eta, &self.d_earth);
-        self.substeps = self.stable_substeps(x0, a0);
+        let stable = self.stable_substeps(x0, a0);
+        self.substeps = stable.max(self.min_substeps);
+        self.linearise_substeps = stable.max(self.min_linearise_substeps);
     }
 
     /// Sub-steps that keep RK4 stable at the state now: h ρ ≤ [`STABLE_H_RHO`], ρ the spectral
-    /// radius of ∂ν̇/∂ν (forward differences), never fewer than configured, at most
-    /// [`MAX_SUBSTEPS`]. The quadratic damping makes ρ grow with the speed through the water the
+    /// radius of ∂ν̇/∂ν (forward differences), at least 1, at most [`MAX_SUBSTEPS`]. The quadratic damping makes ρ grow with the speed through the water the
     /// model sees (sway: ≈ 40 |v_r| s⁻¹), which is large whenever that model's water is wrong:
     /// before the current estimate has settled, or always with the lumped prediction in a
     /// current (2 m/s of drift seen as sway: ρ ≈ 80 s⁻¹).
@@ -110,11 +116,21 @@ impl Predictor {
             (self.model.nu_dot(&x, a0, &self.current)[i] - f0[i]) / JAC_STEP
         });
         if !jac.iter().all(|v| v.is_finite()) {
-            return self.min_substeps;
+            return 1;
         }
         let rho = jac.complex_eigenvalues().iter().fold(0f64, |m, l| m.max(l.norm()));
         let needed = (self.dt * rho / STABLE_H_RHO).ceil();
-        (needed.min(f64::from(MAX_SUBSTEPS)) as u32).max(self.min_substeps)
+        (needed.min(f64::from(MAX_SUBSTEPS)) as u32).max(1)
+    }
+
+    /// This cycle's RK4 sub-steps per prediction step: of the cost's simulations, and of the
+    /// linearisation's.
+    pub(crate) fn substeps(&self) -> u32 {
+        self.substeps
+    }
+
+    pub(crate) fn linearise_substeps(&self) -> u32 {
+        self.linearise_substeps
     }
 
     /// The current the model runs in this cycle (earth frame).
@@ -122,26 +138,27 @@ impl Predictor {
         self.current
     }
 
-    /// Simulates `traj` from its step `from` to its end, step i commanded by
-    /// `commands[move_of_step(i)]`.
+    /// Simulates `traj` from its step `from` to its end in `substeps` RK4 steps per prediction
+    /// step, step i commanded by `commands[move_of_step(i)]`.
     pub(crate) fn simulate(
         &self,
         traj: &mut Trajectory,
         from: usize,
+        substeps: u32,
         commands: &[Actuators],
         move_of_step: impl Fn(usize) -> usize,
     ) {
         for i in from..traj.states.len() - 1 {
             let ramp = ActuatorRamp::new(&self.limits, traj.actuators[i], commands[move_of_step(i)]);
-            traj.states[i + 1] = self.step(&traj.states[i], &ramp);
+            traj.states[i + 1] = self.step(&traj.states[i], substeps, &ramp);
             traj.actuators[i + 1] = ramp.at(self.dt);
         }
     }
 
     /// One prediction step of `dt` in `substeps` RK4 steps, the actuators following `ramp`.
-    fn step(&self, x: &State, ramp: &ActuatorRamp) -> State {
-        let h = self.dt / f64::from(self.substeps);
-        (0..self.substeps).fold(*x, |x, s| self.rk4(&x, f64::from(s) * h, h, ramp))
+    fn step(&self, x: &State, substeps: u32, ramp: &ActuatorRamp) -> State {
+        let h = self.dt / f64::from(substeps);
+        (0..substeps).fold(*x, |x, s| self.rk4(&x, f64::from(s) * h, h, ramp))
     }
 
     fn rk4(&self, x: &State, t0: f64, h: f64, ramp: &ActuatorRamp) -> State {
@@ -194,7 +211,7 @@ mod tests {
             let mut traj = Trajectory::new(config.n_p);
             traj.states[0] = start;
             traj.actuators[0] = cruise;
-            p.simulate(&mut traj, 0, &[Actuators::new(4.0, 0.1, 0.05)], |_| 0);
+            p.simulate(&mut traj, 0, p.substeps(), &[Actuators::new(4.0, 0.1, 0.05)], |_| 0);
             traj
         };
         let (fine, coarse) = (predict(50), predict(config.pred_substeps));

@@ -37,6 +37,8 @@ pub struct Mpc {
     qp_data: QpData,
     qp: Qp,
     current: Candidate,
+    /// The current plan on the linearisation's grid, when that is coarser than the cost's.
+    coarse: Candidate,
     /// One scratch candidate per thread: the finite differences' and the line search's trials.
     scratch: Vec<Candidate>,
     /// The shifted previous plan: the start of the iterations and the fallback.
@@ -65,6 +67,7 @@ impl Mpc {
             predictor,
             qp,
             current: Candidate::new(&config),
+            coarse: Candidate::new(&config),
             scratch: (0..config.linearise_threads).map(|_| Candidate::new(&config)).collect(),
             shifted: vec![0.0; 3 * config.n_c],
             step: vec![0.0; 3 * config.n_c],
@@ -123,6 +126,7 @@ impl Mpc {
                 qp_data: &mut self.qp_data,
                 qp: &mut self.qp,
                 current: &mut self.current,
+                coarse: &mut self.coarse,
                 scratch: &mut self.scratch,
                 step: &mut self.step,
                 jac: &mut self.jac,
@@ -168,6 +172,7 @@ struct Parts<'a> {
     qp_data: &'a mut QpData,
     qp: &'a mut Qp,
     current: &'a mut Candidate,
+    coarse: &'a mut Candidate,
     scratch: &'a mut [Candidate],
     step: &'a mut Vec<f64>,
     jac: &'a mut Vec<f64>,
@@ -200,7 +205,7 @@ fn iterate(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> (Outcome
         if it > 0 && p.over_budget() {
             return (Outcome::Usable(MpcStatus::TimeBudget), it);
         }
-        timed(&mut times.linearise, || problem.linearise(p.current, p.scratch, p.jac));
+        timed(&mut times.linearise, || problem.linearise(p.current, p.coarse, p.scratch, p.jac));
         let iterate = Iterate { err: &p.current.err, jac: p.jac, z: &p.current.z, u0: &problem.u0 };
         timed(&mut times.condense, || p.qp_data.assemble(&iterate, &problem.weights, problem.moves, problem.soft));
         match damped_step(p, problem, times) {

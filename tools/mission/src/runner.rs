@@ -54,6 +54,7 @@ impl MissionConfig {
         mpc.n_p = o.n_p.unwrap_or(mpc.n_p);
         mpc.n_c = o.n_c.unwrap_or(mpc.n_c);
         mpc.linearise_threads = o.linearise_threads.unwrap_or(mpc.linearise_threads);
+        mpc.linearise_substeps = o.linearise_substeps.unwrap_or(mpc.linearise_substeps);
         let speed = o.speed_m_s.unwrap_or(DEFAULT_SPEED);
         Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity: VelocitySource::default() }
     }

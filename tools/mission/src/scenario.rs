@@ -93,6 +93,9 @@ pub struct ControllerOverrides {
     pub n_c: Option<usize>,
     /// Threads of the MPC's linearisation (1 to 3 N_c); plans are the same for any count.
     pub linearise_threads: Option<usize>,
+    /// Fewest RK4 sub-steps per prediction step of the MPC's linearisation (1 to 2; 2 is the
+    /// exact Jacobian of its 2-sub-step prediction).
+    pub linearise_substeps: Option<u32>,
     /// The FTESO's exponents: α of the homogeneous set (α, 2α − 1, 3α − 2), in (2/3, 1), or
     /// `"table2"` for Table 2's printed (0.5, 0.25, 0.125). Unset: α = 0.95.
     pub fteso_exponents: Option<FtesoExponents>,
@@ -266,6 +269,10 @@ impl ControllerOverrides {
         if let Some(v) = self.linearise_threads.filter(|v| !(1..=columns).contains(v)) {
             return Err(invalid("controller.linearise_threads", v as f64, "1 to 3 n_c"));
         }
+        let pred_substeps = MpcConfig::default().pred_substeps;
+        if let Some(v) = self.linearise_substeps.filter(|v| !(1..=pred_substeps).contains(v)) {
+            return Err(invalid("controller.linearise_substeps", f64::from(v), "1 to 2 (the prediction's sub-steps)"));
+        }
         self.fteso_exponents.as_ref().map_or(Ok(()), |e| e.exponents().map(|_| ()))
     }
 }
@@ -348,6 +355,10 @@ mod tests {
         assert!(current.contains("current.speed_m_s"), "{current}");
         let kind = Scenario::from_toml("[current]\nkind = \"tidal\"\n").unwrap_err().to_string();
         assert!(kind.contains("tidal"), "{kind}");
+        for bad in ["0", "3"] {
+            let e = Scenario::from_toml(&format!("[controller]\nlinearise_substeps = {bad}\n")).unwrap_err().to_string();
+            assert!(e.contains("controller.linearise_substeps"), "{e}");
+        }
         for bad in ["0.5", "1.0", "\"table3\""] {
             let e = Scenario::from_toml(&format!("[controller]\nfteso_exponents = {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("controller.fteso_exponents") && e.contains("table2"), "{e}");
