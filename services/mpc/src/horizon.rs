@@ -107,9 +107,14 @@ impl<'a> Problem<'a> {
     /// any thread count.
     pub(crate) fn linearise(&self, base: &Candidate, coarse: &mut Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
         let (base, substeps) = self.linearisation_base(base, coarse);
+        let columns = jac.chunks_exact_mut(base.err.len()).enumerate();
         let threads = scratch.len();
+        if threads == 1 {
+            // The default: no thread scope and no allocation on the cycle's path.
+            return self.jacobian_columns(base, substeps, &mut scratch[0], columns);
+        }
         let mut shares: Vec<Vec<(usize, &mut [f64])>> = (0..threads).map(|_| Vec::new()).collect();
-        for (k, col) in jac.chunks_exact_mut(base.err.len()).enumerate() {
+        for (k, col) in columns {
             shares[k % threads].push((k, col));
         }
         in_parallel(shares.into_iter().zip(scratch.iter_mut()), |(columns, scratch)| {
@@ -134,7 +139,7 @@ impl<'a> Problem<'a> {
 
     /// The columns `k` of ∂err/∂z; `scratch` is overwritten. The step points toward z = 0, away
     /// from the slew limit's kink.
-    fn jacobian_columns(&self, base: &Candidate, substeps: u32, scratch: &mut Candidate, columns: Vec<(usize, &mut [f64])>) {
+    fn jacobian_columns<'c>(&self, base: &Candidate, substeps: u32, scratch: &mut Candidate, columns: impl IntoIterator<Item = (usize, &'c mut [f64])>) {
         for (k, col) in columns {
             let (j, a) = (k / 3, k % 3);
             let from = self.moves.start(j);
