@@ -1,5 +1,6 @@
 //! The MPC's wall-clock time per control cycle over a whole mission, in real-time-iteration
-//! mode with one linearisation thread and with `--linearise-threads`, and in full SQP (the
+//! mode with one linearisation thread, with the exact Jacobian (`linearise_substeps` = the
+//! prediction's 2 instead of the default 1) and with `--linearise-threads`, and in full SQP (the
 //! paper's 50 iterations, tolerance 1e-4), measured in one run on the same mission, with the
 //! time split by phase (simulate, linearise, condense, QP):
 //!
@@ -7,7 +8,8 @@
 //! cargo run --release -p eddy-bench --bin mpc_cycle [-- --scenario vortex --duration 2500]
 //! ```
 //!
-//! The thread count changes no plan (the trajectories are bit-identical), only the time.
+//! The thread count changes no plan (the trajectories are bit-identical), only the time; the
+//! exact Jacobian changes the plans slightly (compare the RMSE column).
 //!
 //! The missions run in lockstep in this process (no other work on the cycle), so the figures
 //! are the controller's own cost. Prints a table and writes out/bench/mpc_cycle.json.
@@ -50,6 +52,7 @@ struct Args {
 struct ModeStats {
     mode: &'static str,
     linearise_threads: usize,
+    linearise_substeps: u32,
     cycles: usize,
     mean_ms: f64,
     p50_ms: f64,
@@ -90,12 +93,23 @@ fn total(t: &PhaseTimes) -> Duration {
     t.simulate + t.linearise + t.condense + t.qp
 }
 
-fn fly(args: &Args, mode: SqpMode, name: &'static str, linearise_threads: usize) -> anyhow::Result<ModeStats> {
+/// One timed mission: the SQP mode, its name in the report, the linearisation's threads and
+/// its sub-steps (None: the default).
+struct Variant {
+    mode: SqpMode,
+    name: &'static str,
+    threads: usize,
+    substeps: Option<u32>,
+}
+
+fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
     let mut scenario = Scenario::load(&args.scenario)?;
     scenario.duration_s = args.duration;
     let mut config = MissionConfig::new(scenario, args.controller);
-    config.mpc.mode = mode;
-    config.mpc.linearise_threads = linearise_threads;
+    config.mpc.mode = v.mode;
+    config.mpc.linearise_threads = v.threads;
+    config.mpc.linearise_substeps = v.substeps.unwrap_or(config.mpc.linearise_substeps);
+    let linearise_substeps = config.mpc.linearise_substeps;
     let mut mission = Mission::new(config)?;
     let mut cycles = Vec::with_capacity(mission.max_steps() as usize);
     while let Some(record) = mission.step() {
@@ -119,8 +133,9 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str, linearise_threads: usize)
     let last = cycles.len().saturating_sub(1);
     let at = |q: f64| cycles.get(last - (last as f64 * q).round() as usize).map_or(0.0, |c| c.total_ms);
     Ok(ModeStats {
-        mode: name,
-        linearise_threads,
+        mode: v.name,
+        linearise_threads: v.threads,
+        linearise_substeps,
         cycles: cycles.len(),
         mean_ms,
         p50_ms: at(0.5),
@@ -140,25 +155,27 @@ fn fly(args: &Args, mode: SqpMode, name: &'static str, linearise_threads: usize)
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let threads = args.linearise_threads;
-    let mut runs = vec![
-        fly(&args, SqpMode::RealTimeIteration, "real-time iteration", 1)?,
-        fly(&args, SqpMode::RealTimeIteration, "real-time iteration", threads)?,
-    ];
+    let rti = |threads, substeps| Variant { mode: SqpMode::RealTimeIteration, name: "real-time iteration", threads, substeps };
+    let mut variants = vec![rti(1, None), rti(1, Some(2)), rti(threads, None)];
     if !args.rti_only {
-        runs.push(fly(&args, SqpMode::PAPER, "full SQP (50 it, 1e-4)", threads)?);
+        variants.push(Variant { mode: SqpMode::PAPER, name: "full SQP (50 it, 1e-4)", threads, substeps: None });
     }
+    let runs = variants.iter().map(|v| fly(&args, v)).collect::<anyhow::Result<Vec<_>>>()?;
     println!("MPC time per cycle, {} / {}, {} s mission (paper: 12.4 ms mean, 28.7 ms worst)", args.scenario, args.controller, args.duration);
-    println!("{:<24} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "threads", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
+    println!("{:<24} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "threads", "lin sub", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
     for r in &runs {
         println!(
-            "{:<24} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
-            r.mode, r.linearise_threads, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
+            "{:<24} {:>7} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
+            r.mode, r.linearise_threads, r.linearise_substeps, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
         );
     }
-    let (one, many) = (&runs[0], &runs[1]);
-    println!("RTI, 1 / {threads} threads: median {:.2}x, p99 {:.2}x, max {:.2}x (same mission, same run)", one.p50_ms / many.p50_ms, one.p99_ms / many.p99_ms, one.max_ms / many.max_ms);
+    let ratio = |what: &str, a: &ModeStats, b: &ModeStats| {
+        println!("{what}: median {:.2}x, p99 {:.2}x, max {:.2}x (same mission, same run)", a.p50_ms / b.p50_ms, a.p99_ms / b.p99_ms, a.max_ms / b.max_ms);
+    };
+    ratio("RTI, default / exact Jacobian", &runs[0], &runs[1]);
+    ratio(&format!("RTI, 1 / {threads} threads"), &runs[0], &runs[2]);
     for r in &runs {
-        println!("slowest cycles, {}, {} threads: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode, r.linearise_threads);
+        println!("slowest cycles, {}, {} threads, {} linearisation sub-steps: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode, r.linearise_threads, r.linearise_substeps);
         for w in &r.worst {
             println!(
                 "  t {:>8.2}  {:>7.3} = {:>6.3} + {:>6.3} + {:>6.3} + {:>6.3}  it {}",
@@ -166,8 +183,8 @@ fn main() -> anyhow::Result<()> {
             );
         }
     }
-    if let Some(full) = runs.get(2) {
-        println!("full / RTI, {threads} threads: median {:.2}x, max {:.2}x (same mission, same run)", full.p50_ms / many.p50_ms, full.max_ms / many.max_ms);
+    if let Some(full) = runs.get(3) {
+        ratio(&format!("full / RTI, {threads} threads"), full, &runs[2]);
     }
     if let Some(dir) = args.out.parent() {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

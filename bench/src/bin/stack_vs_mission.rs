@@ -1,8 +1,10 @@
 //! The price of running the controller as separate processes: the same lockstep mission
 //! through the stack (`eddy up --mode lockstep`) and in one process (`eddy mission`), timed
 //! back to back in one run, reported as ratios, and checked to give byte-identical telemetry.
-//! The stack runs twice per pair: with the default blocking waits and with `wait = "spin"` for
-//! the three services (the latency tool blocks in both):
+//! The stack runs three times per pair: with the default launch (blocking waits, unpinned), with
+//! `wait = "spin"` for the three services, and with the three services pinned to core 0
+//! (blocking: each wake-up then hands the core over instead of waking an idle one). The latency
+//! tool blocks and is unpinned in all three:
 //!
 //! ```sh
 //! cargo build --release -p eddy-cli
@@ -63,38 +65,49 @@ fn timed(args: &Args, verb: &[&str], dir: &Path) -> anyhow::Result<f64> {
     Ok(wall)
 }
 
-/// The launch file of the spinning stack.
-const SPIN_LAUNCH: &str = "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
+/// The stack's variants: name, launch file (None: the default).
+const VARIANTS: [(&str, Option<&str>); 3] = [
+    ("blocking waits", None),
+    ("spinning waits", Some("[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n")),
+    ("one core, blocking", Some("[processes.simulator]\ncpu = 0\n[processes.observer]\ncpu = 0\n[processes.mpc]\ncpu = 0\n")),
+];
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let dirs = [args.out.join("mission"), args.out.join("stack"), args.out.join("stack-spin")];
     fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let spin_launch = args.out.join("spin.toml");
-    fs::write(&spin_launch, SPIN_LAUNCH)?;
-    let spin_launch = spin_launch.to_str().context("non-UTF-8 path")?;
-    let mut best = [f64::INFINITY; 3];
-    for i in 0..args.repeat {
-        let run = |kind: &str| format!("bench-{}-{kind}{i}", std::process::id() % 10_000);
-        let walls = [
-            timed(&args, &["mission", "--quiet"], &dirs[0])?,
-            timed(&args, &["up", "--mode", "lockstep", "--run", &run("b")], &dirs[1])?,
-            timed(&args, &["up", "--mode", "lockstep", "--launch", spin_launch, "--run", &run("s")], &dirs[2])?,
-        ];
-        let [m, b, s] = walls;
-        println!("pair {i}: eddy mission {m:.2} s, eddy up {b:.2} s (ratio {:.3}), spinning {s:.2} s (ratio {:.3})", b / m, s / m);
-        for (best, wall) in best.iter_mut().zip(walls) {
-            *best = best.min(wall);
+    let mission_dir = args.out.join("mission");
+    let mut stacks = Vec::new();
+    for (k, (name, launch)) in VARIANTS.iter().enumerate() {
+        let mut verb = vec!["up".to_string(), "--mode".into(), "lockstep".into()];
+        if let Some(text) = launch {
+            let file = args.out.join(format!("launch-{k}.toml"));
+            fs::write(&file, text)?;
+            verb.extend(["--launch".into(), file.to_str().context("non-UTF-8 path")?.to_string()]);
         }
+        stacks.push((*name, verb, args.out.join(format!("stack-{k}"))));
     }
-    let mission = fs::read(dirs[0].join("timeseries.csv"))?;
-    let same = |dir: &Path| -> anyhow::Result<&str> {
-        Ok(if fs::read(dir.join("timeseries.csv"))? == mission { "byte-identical" } else { "DIFFERENT" })
-    };
-    let [m, b, s] = best;
+    let mut best_mission = f64::INFINITY;
+    let mut best = vec![f64::INFINITY; stacks.len()];
+    for i in 0..args.repeat {
+        let mission = timed(&args, &["mission", "--quiet"], &mission_dir)?;
+        best_mission = best_mission.min(mission);
+        let mut line = format!("pair {i}: eddy mission {mission:.2} s");
+        for (k, (name, verb, dir)) in stacks.iter().enumerate() {
+            let run = format!("bench-{}-{k}-{i}", std::process::id() % 10_000);
+            let mut verb: Vec<&str> = verb.iter().map(String::as_str).collect();
+            verb.extend(["--run", &run]);
+            let wall = timed(&args, &verb, dir)?;
+            best[k] = best[k].min(wall);
+            line += &format!(", {name} {wall:.2} s ({:.3})", wall / mission);
+        }
+        println!("{line}");
+    }
+    let mission = fs::read(mission_dir.join("timeseries.csv"))?;
     println!("{} / {}, {} s, best of {} (goal <= 1.10):", args.scenario, args.controller, args.duration, args.repeat);
-    println!("  eddy mission {m:.2} s");
-    println!("  eddy up, blocking waits {b:.2} s: stack / mission = {:.3}; timeseries.csv {}", b / m, same(&dirs[1])?);
-    println!("  eddy up, spinning waits {s:.2} s: stack / mission = {:.3}; timeseries.csv {}", s / m, same(&dirs[2])?);
+    println!("  eddy mission {best_mission:.2} s");
+    for ((name, _, dir), wall) in stacks.iter().zip(&best) {
+        let same = if fs::read(dir.join("timeseries.csv"))? == mission { "byte-identical" } else { "DIFFERENT" };
+        println!("  eddy up, {name} {wall:.2} s: stack / mission = {:.3}; timeseries.csv {same}", wall / best_mission);
+    }
     Ok(())
 }
