@@ -104,8 +104,9 @@ impl Predictor {
     }
 
     /// Sub-steps that keep RK4 stable at the state now: h ρ ≤ [`STABLE_H_RHO`], ρ the spectral
-    /// radius of ∂ν̇/∂ν (forward differences), at least 1, at most [`MAX_SUBSTEPS`]. The quadratic damping makes ρ grow with the speed through the water the
-    /// model sees (sway: ≈ 40 |v_r| s⁻¹), which is large whenever that model's water is wrong:
+    /// radius of ∂ν̇/∂ν (forward differences), at least 1, at most [`MAX_SUBSTEPS`]. The
+    /// quadratic damping makes ρ grow with the speed through the water the model sees (sway:
+    /// ≈ 40 |v_r| s⁻¹), which is large whenever that model's water is wrong:
     /// before the current estimate has settled, or always with the lumped prediction in a
     /// current (2 m/s of drift seen as sway: ρ ≈ 80 s⁻¹).
     fn stable_substeps(&self, x0: &State, a0: &Actuators) -> u32 {
