@@ -33,7 +33,8 @@ pub(crate) struct QpData {
     pub(crate) b: Vec<f64>,
     /// P's undamped diagonal on the moves, for the Levenberg-Marquardt damping.
     diagonal: Vec<f64>,
-    /// W G: the Jacobian's columns weighted by the tracking weights (scratch).
+    /// W G: the Jacobian's columns weighted by the tracking weights (scratch, n_z columns of
+    /// N_ERR n_p rows).
     weighted: Vec<f64>,
 }
 
@@ -53,7 +54,7 @@ impl QpData {
         let nz = moves.n_vars();
         let n = nz + N_SOFT;
         let m = 4 * nz + 3 * N_SOFT;
-        let mut data = Self { n, m, nz, p: vec![0.0; n * n], q: vec![0.0; n], a: vec![0.0; m * n], b: vec![0.0; m], diagonal: vec![0.0; nz], weighted: Vec::new() };
+        let mut data = Self { n, m, nz, p: vec![0.0; n * n], q: vec![0.0; n], a: vec![0.0; m * n], b: vec![0.0; m], diagonal: vec![0.0; nz], weighted: vec![0.0; nz * N_ERR * moves.start(moves.n_moves())] };
         data.set_constant_rows();
         data
     }
@@ -106,7 +107,6 @@ impl QpData {
         let (n, nz, rows) = (self.n, self.nz, it.err.len());
         let col = |k: usize| &it.jac[k * rows..(k + 1) * rows];
         let first_row = |k: usize| N_ERR * moves.start(k / 3);
-        self.weighted.resize(nz * rows, 0.0);
         for (k, wk) in self.weighted.chunks_exact_mut(rows).enumerate() {
             for (r, (o, g)) in wk.iter_mut().zip(col(k)).enumerate() {
                 *o = w.tracking[r % N_ERR] * g;
