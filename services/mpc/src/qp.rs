@@ -122,6 +122,9 @@ impl Qp {
     }
 }
 
+/// clarabel's settings for the condensed QP: its default tolerances (1e-8; 1e-6 changes the
+/// closed loop of `tests/closed_loop.rs` measurably), iterative refinement off: the KKT system
+/// is small and regularised by R(d̂) > 0, and refinement was 40 % of the QP time.
 fn settings(time_limit: f64) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
@@ -129,6 +132,7 @@ fn settings(time_limit: f64) -> DefaultSettings<f64> {
         .direct_solve_method("qdldl".to_string())
         .max_iter(100)
         .time_limit(time_limit)
+        .iterative_refinement_enable(false)
         .build()
         .expect("valid clarabel settings")
 }
