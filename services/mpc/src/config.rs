@@ -32,6 +32,18 @@ impl SqpMode {
     }
 }
 
+/// How the SQP linearises the predicted tracking errors with respect to the moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Jacobian {
+    /// Forward sensitivities of the RK4 prediction with the plant's analytic ∂f/∂x and ∂f/∂u
+    /// (default): the exact Jacobian of the discrete prediction, one pass along the plan.
+    Analytic,
+    /// Forward differences: each move's columns re-simulated from the move's first step (3 n_c
+    /// re-simulations, dealt to `linearise_threads` threads). The reference the analytic one
+    /// is tested against.
+    FiniteDifferences,
+}
+
 /// The frame in which the prediction holds d̂ constant over the horizon (Eq. 11).
 ///
 /// d̂ is an earth-frame acceleration, but in a current most of it is the nominal model's reaction
@@ -134,21 +146,26 @@ pub struct MpcConfig {
     /// within 0.2 mm of 50 over the 12 s horizon in a 2 m/s cross-current (3: 0.03 mm); the
     /// lumped prediction is kept stable by the adaptive count. Paper layout 2 (25 ms).
     pub pred_substeps: u32,
-    /// The fewest RK4 sub-steps per prediction step of the finite-difference linearisation's
-    /// simulations (the plan and its perturbed copies; the cost and the line search keep
-    /// `pred_substeps`); more when the state now needs them for RK4's stability, as for the
-    /// prediction. At most `pred_substeps`, which gives the exact Jacobian of the cost's
+    /// The fewest RK4 sub-steps per prediction step of the linearisation's simulation of the
+    /// plan (and, with finite differences, of its perturbed copies; the cost and the line
+    /// search keep `pred_substeps`); more when the state now needs them for RK4's stability, as
+    /// for the prediction, and `pred_substeps` in a cycle where the coarse trajectory strays
+    /// from the cost's. At most `pred_substeps`, which gives the exact Jacobian of the cost's
     /// prediction. Default 1: half the linearisation's arithmetic, for a Jacobian within RK4's
     /// O(h⁴) of the 2-sub-step one (measured in the README). Paper layout: 2.
     pub linearise_substeps: u32,
+    /// How the tracking errors are linearised. Default `Analytic`, 3.5× faster than the finite
+    /// differences (linearisation median 132 against 458 µs, whole cycle 0.69×: 150 s of
+    /// current30, fteso-mpc, two alternating pairs); the paper does not say.
+    pub jacobian: Jacobian,
     /// Length of each move in prediction steps, `n_c` entries. Default [3, 6, 12, 18, 21]: the
     /// moves start at 0, 0.6, 1.8, 4.2 and 7.8 s and cover the horizon, so the open-loop
     /// unstable yaw (≈ +1 s⁻¹) is not predicted for 9 s on a held input. Paper: [1; 5].
     pub move_blocks: Vec<usize>,
-    /// Threads of the finite-difference linearisation: its 3 n_c columns (each a re-simulation
-    /// of the horizon from the move's first step, about half of a cycle) are dealt round-robin
-    /// to this many threads, this one included. Any count gives bit-identical plans. Default 1;
-    /// 2 on an otherwise idle 2-core computer (see `bench/`'s `mpc_cycle`).
+    /// Threads of the line search's trials and of the finite-difference linearisation (its
+    /// 3 n_c columns, each a re-simulation of the horizon from the move's first step, are dealt
+    /// round-robin to this many threads, this one included). Any count gives bit-identical
+    /// plans. Default 1 (see `bench/`'s `mpc_cycle`).
     pub linearise_threads: usize,
     /// What the prediction knows about the water. Paper (Eq. 11): `LumpedDisturbance`.
     pub prediction: Prediction,
@@ -205,6 +222,7 @@ impl Default for MpcConfig {
             pred_dt: 0.2,
             pred_substeps: 2,
             linearise_substeps: 1,
+            jacobian: Jacobian::Analytic,
             move_blocks: vec![3, 6, 12, 18, 21],
             linearise_threads: 1,
             prediction: Prediction::CurrentEstimate,

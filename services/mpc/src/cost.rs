@@ -5,11 +5,12 @@
 //! the attitude errors wrapped to (−π, π] and ν_r the velocity through the water the prediction
 //! assumes.
 
-use eddy_simulator::kinematics::rotation;
+use eddy_simulator::kinematics::{rotation, Attitude};
+use eddy_simulator::State;
 use nalgebra::Vector3;
 
 use crate::config::SoftLimits;
-use crate::prediction::Trajectory;
+use crate::prediction::{StateSensitivity, Trajectory};
 use crate::RefPoint;
 
 /// Components of the tracking error per prediction step.
@@ -61,6 +62,31 @@ pub(crate) fn tracking_errors(traj: &Trajectory, origin: &Origin, reference: &[R
         let water = [w[0], w[1], w[2], 0.0, 0.0, 0.0];
         for k in 0..6 {
             e[6 + k] = x.nu[k] - water[k] - r.nu_ref[k];
+        }
+    }
+}
+
+/// Row block `i` of ∂err/∂z (column-major, `rows` per column) from ∂x/∂z of the state `x` after
+/// step i + 1: the derivatives of [`tracking_errors`]'s components (the wrap has slope 1, the
+/// velocity through the water turns with the attitude). Columns from `n` on are zero.
+pub(crate) fn tracking_error_jacobian(x: &State, origin: &Origin, r: &RefPoint, sens: &StateSensitivity, n: usize, i: usize, jac: &mut [f64]) {
+    let rows = jac.len() / sens.len();
+    let (s, c) = r.path_angle.sin_cos();
+    let turn = Attitude::of(&x.eta).body_vector_jacobian(&origin.current);
+    for (k, col) in jac.chunks_exact_mut(rows).enumerate() {
+        let g = &mut col[N_ERR * i..N_ERR * (i + 1)];
+        if k >= n {
+            g.fill(0.0);
+            continue;
+        }
+        let d = &sens[k];
+        g[0] = c * d[0] + s * d[1];
+        g[1] = -s * d[0] + c * d[1];
+        g[2..6].copy_from_slice(&[d[2], d[3], d[4], d[5]]);
+        let water = turn * d.fixed_rows::<3>(3);
+        for a in 0..3 {
+            g[6 + a] = d[6 + a] - water[a];
+            g[9 + a] = d[9 + a];
         }
     }
 }

@@ -1,12 +1,13 @@
 //! One cycle's problem: simulating a candidate plan over the horizon, its cost, and the
-//! finite-difference linearisation of its tracking errors with respect to the moves.
+//! linearisation of its tracking errors with respect to the moves (analytic sensitivities or
+//! finite differences).
 
 use eddy_simulator::{Actuators, State};
 
-use crate::config::{MpcConfig, SoftLimits};
-use crate::cost::{merit, tracking_errors, wrap_angle, Origin, Weights, ANGLES, N_ERR};
+use crate::config::{Jacobian, MpcConfig, SoftLimits};
+use crate::cost::{merit, tracking_error_jacobian, tracking_errors, wrap_angle, Origin, Weights, ANGLES, N_ERR};
 use crate::plan::Moves;
-use crate::prediction::{Predictor, Trajectory};
+use crate::prediction::{Predictor, Sensitivities, Trajectory};
 use crate::{MpcInput, RefPoint};
 
 /// Forward-difference step in the normalised moves (2e-4 N of thrust, 3.5e-7 rad of fin).
@@ -23,6 +24,7 @@ pub(crate) struct Problem<'a> {
     predictor: &'a Predictor,
     pub(crate) moves: &'a Moves,
     pub(crate) soft: &'a SoftLimits,
+    jacobian: Jacobian,
     reference: &'a [RefPoint],
     /// The vehicle's position now (predicted positions are relative to it) and the current.
     origin: Origin,
@@ -63,7 +65,7 @@ impl<'a> Problem<'a> {
     pub(crate) fn new(
         predictor: &'a Predictor,
         moves: &'a Moves,
-        soft: &'a SoftLimits,
+        config: &'a MpcConfig,
         input: &MpcInput<'a>,
         u0: [f64; 3],
         weights: Weights,
@@ -73,7 +75,8 @@ impl<'a> Problem<'a> {
         Self {
             predictor,
             moves,
-            soft,
+            soft: &config.soft,
+            jacobian: config.jacobian,
             reference: input.reference,
             origin: Origin { position: input.x_hat.position(), current: predictor.current() },
             x0,
@@ -100,12 +103,46 @@ impl<'a> Problem<'a> {
         tracking_errors(&c.traj, &self.origin, self.reference, 0, &mut c.err);
     }
 
-    /// ∂err/∂z by forward differences into `jac` (column-major), each column re-simulated from
-    /// the move's first step, around [`Problem::linearisation_base`]. The columns are dealt
-    /// round-robin to one thread per `scratch` candidate ([`in_parallel`]); a column's
-    /// arithmetic does not depend on which thread computes it, so the result is the same for
-    /// any thread count.
-    pub(crate) fn linearise(&self, base: &Candidate, coarse: &mut Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
+    /// ∂err/∂z into `jac` (column-major), as `self.jacobian` says, on the linearisation's grid
+    /// when that is coarser than the cost's and its trajectory stays within
+    /// [`COARSE_TOLERANCE`] of `base`'s, on the cost's grid otherwise. `coarse` and `scratch` are
+    /// overwritten.
+    pub(crate) fn linearise(&self, base: &Candidate, coarse: &mut Candidate, scratch: &mut [Candidate], sens: &mut Sensitivities, jac: &mut [f64]) {
+        match self.jacobian {
+            Jacobian::Analytic => self.analytic_jacobian(base, coarse, sens, jac),
+            Jacobian::FiniteDifferences => self.finite_differences(base, coarse, scratch, jac),
+        }
+    }
+
+    fn analytic_jacobian(&self, base: &Candidate, along: &mut Candidate, sens: &mut Sensitivities, jac: &mut [f64]) {
+        let (substeps, fine) = (self.predictor.linearise_substeps(), self.predictor.substeps());
+        along.z.copy_from_slice(&base.z);
+        if substeps < fine {
+            self.sensitivities(along, substeps, sens, jac);
+            if agrees(along, base) {
+                return;
+            }
+        }
+        self.sensitivities(along, fine, sens, jac);
+    }
+
+    /// The candidate's prediction in `substeps` RK4 steps per prediction step with ∂err/∂z.
+    fn sensitivities(&self, c: &mut Candidate, substeps: u32, sens: &mut Sensitivities, jac: &mut [f64]) {
+        self.moves.absolute(&self.u0, &c.z, &mut c.absolute);
+        self.moves.physical(&c.absolute, &mut c.commands);
+        c.traj.states[0] = self.x0;
+        c.traj.actuators[0] = self.a0;
+        self.predictor.simulate_sensitivities(&mut c.traj, substeps, &c.commands, self.moves, sens, |i, x, s, n| {
+            tracking_error_jacobian(x, &self.origin, &self.reference[i], s, n, i, jac)
+        });
+        tracking_errors(&c.traj, &self.origin, self.reference, 0, &mut c.err);
+    }
+
+    /// ∂err/∂z by forward differences, each column re-simulated from the move's first step,
+    /// around [`Problem::linearisation_base`]. The columns are dealt round-robin to one thread
+    /// per `scratch` candidate ([`in_parallel`]); a column's arithmetic does not depend on which
+    /// thread computes it, so the result is the same for any thread count.
+    fn finite_differences(&self, base: &Candidate, coarse: &mut Candidate, scratch: &mut [Candidate], jac: &mut [f64]) {
         let (base, substeps) = self.linearisation_base(base, coarse);
         let columns = jac.chunks_exact_mut(base.err.len()).enumerate();
         let threads = scratch.len();
@@ -133,8 +170,7 @@ impl<'a> Problem<'a> {
         }
         coarse.z.copy_from_slice(&base.z);
         self.simulate(coarse, substeps);
-        let agrees = coarse.err.iter().zip(&base.err).all(|(c, b)| (c - b).abs() <= COARSE_TOLERANCE);
-        if agrees { (coarse, substeps) } else { (base, fine) }
+        if agrees(coarse, base) { (coarse, substeps) } else { (base, fine) }
     }
 
     /// The columns `k` of ∂err/∂z; `scratch` is overwritten. The step points toward z = 0, away
@@ -162,6 +198,11 @@ impl<'a> Problem<'a> {
     }
 }
 
+/// Whether the coarse grid's tracking errors stay within [`COARSE_TOLERANCE`] of the cost's.
+fn agrees(coarse: &Candidate, fine: &Candidate) -> bool {
+    coarse.err.iter().zip(&fine.err).all(|(c, f)| (c - f).abs() <= COARSE_TOLERANCE)
+}
+
 /// Runs `work` on every item at once: the first on this thread, each other on a scoped thread of
 /// its own; returns when all are done.
 pub(crate) fn in_parallel<T: Send>(items: impl IntoIterator<Item = T>, work: impl Fn(T) + Sync) {
@@ -185,38 +226,76 @@ mod tests {
     use nalgebra::{Vector3, Vector6};
 
     use super::*;
+    use crate::config::{DisturbanceFrame, Prediction};
 
-    /// ∂err/∂z of a turning, diving plan in a 1 m/s cross-current, linearised on `substeps`.
-    fn jacobian(substeps: u32) -> Vec<f64> {
-        let config = MpcConfig { linearise_substeps: substeps, ..MpcConfig::default() };
+    /// ∂err/∂z of a turning, diving plan in a 1 m/s cross-current, linearised on `substeps` by
+    /// `method`, with the default prediction.
+    fn jacobian(substeps: u32, method: Jacobian) -> Vec<f64> {
+        jacobian_of(MpcConfig { linearise_substeps: substeps, jacobian: method, ..MpcConfig::default() }, &Vector6::zeros())
+    }
+
+    /// The same for `config`, the observer's disturbance being `d_hat`.
+    fn jacobian_of(config: MpcConfig, d_hat: &Vector6<f64>) -> Vec<f64> {
         let current = Vector3::new(0.0, 1.0, 0.0);
         let x0 = State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.5, 0.0, 0.0, 0.0, 0.0, 0.0) };
         let a0 = Actuators::new(4.0, 0.0, 0.0);
         let mut predictor = Predictor::new(Remus100::new(Remus100Params::default()), &config);
-        predictor.set_disturbance(&Vector6::zeros(), &current, &x0, &a0);
+        predictor.set_disturbance(d_hat, &current, &x0, &a0);
         let moves = Moves::new(&config);
         let reference: Vec<RefPoint> = (1..=config.n_p)
             .map(|i| RefPoint { eta_ref: Vector6::new(0.3 * i as f64, 0.0, 50.0, 0.0, 0.0, 0.0), ..RefPoint::default() })
             .collect();
-        let input = MpcInput { x_hat: x0, d_hat: Vector6::zeros(), current, actuators: a0, reference: &reference };
+        let input = MpcInput { x_hat: x0, d_hat: *d_hat, current, actuators: a0, reference: &reference };
         let weights = Weights { tracking: [1.0; N_ERR], effort: [1.0; 3] };
-        let problem = Problem::new(&predictor, &moves, &config.soft, &input, [0.25, 0.0, 0.0], weights);
+        let problem = Problem::new(&predictor, &moves, &config, &input, [0.25, 0.0, 0.0], weights);
         let mut base = Candidate::new(&config);
-        base.z = (0..base.z.len()).map(|k| [0.02, 0.1, -0.15][k % 3] / (1 + k / 3) as f64).collect();
+        // Moves off the slew law's kinks: with round values (0.05 of 20° is the 1° a fin slews in
+        // one 0.2 s step) a fin reaches its target exactly at a step's end, where the one-sided
+        // derivatives differ.
+        base.z = (0..base.z.len()).map(|k| [0.021, 0.093, -0.137][k % 3] / (1 + k / 3) as f64).collect();
         problem.evaluate(&mut base);
         let (mut coarse, mut scratch) = (Candidate::new(&config), [Candidate::new(&config)]);
-        let mut jac = vec![0.0; base.z.len() * base.err.len()];
-        problem.linearise(&base, &mut coarse, &mut scratch, &mut jac);
+        let mut sens = Sensitivities::new(base.z.len());
+        let mut jac = vec![f64::NAN; base.z.len() * base.err.len()];
+        problem.linearise(&base, &mut coarse, &mut scratch, &mut sens, &mut jac);
         jac
+    }
+
+    /// Largest entry difference of two Jacobians, and the largest entry of the second.
+    fn difference(a: &[f64], b: &[f64]) -> (f64, f64) {
+        let scale = b.iter().fold(0f64, |m, g| m.max(g.abs()));
+        (a.iter().zip(b).fold(0f64, |m, (x, y)| m.max((x - y).abs())), scale)
+    }
+
+    /// The analytic sensitivities are the finite differences' Jacobian to within the
+    /// differences' own error, on either grid, every entry finite (also the zero blocks of the
+    /// moves not yet started).
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        for substeps in [1, 2] {
+            let analytic = jacobian(substeps, Jacobian::Analytic);
+            assert!(analytic.iter().all(|g| g.is_finite()), "{substeps} sub-steps: a non-finite entry");
+            let (worst, scale) = difference(&analytic, &jacobian(substeps, Jacobian::FiniteDifferences));
+            assert!(scale > 1.0, "a degenerate Jacobian (largest entry {scale})");
+            assert!(worst < 1e-5 * scale, "{substeps} sub-steps: differs by {worst} (largest entry {scale})");
+        }
+    }
+
+    /// The same for Eq. (11) as printed: the lumped d̂ held in the earth frame, which turns with
+    /// the predicted attitude in the body frame.
+    #[test]
+    fn analytic_jacobian_of_the_earth_frame_disturbance_matches_finite_differences() {
+        let d_hat = Vector6::new(0.3, -0.8, 0.1, 0.5, -0.2, 0.3);
+        let config = |jacobian| MpcConfig { prediction: Prediction::LumpedDisturbance, disturbance_frame: DisturbanceFrame::Earth, jacobian, ..MpcConfig::default() };
+        let (worst, scale) = difference(&jacobian_of(config(Jacobian::Analytic), &d_hat), &jacobian_of(config(Jacobian::FiniteDifferences), &d_hat));
+        assert!(worst < 1e-5 * scale, "differs by {worst} (largest entry {scale})");
     }
 
     /// The one-sub-step linearisation (the default) is the two-sub-step (exact) Jacobian to
     /// within RK4's error: largest entry difference 1e-3 of the largest entry.
     #[test]
     fn coarse_linearisation_matches_the_exact_jacobian() {
-        let (coarse, exact) = (jacobian(1), jacobian(2));
-        let scale = exact.iter().fold(0f64, |m, g| m.max(g.abs()));
-        let worst = coarse.iter().zip(&exact).fold(0f64, |m, (c, e)| m.max((c - e).abs()));
+        let (worst, scale) = difference(&jacobian(1, Jacobian::Analytic), &jacobian(2, Jacobian::Analytic));
         assert!(scale > 1.0, "a degenerate Jacobian (largest entry {scale})");
         assert!(worst < 1e-3 * scale, "differs by {worst} (largest entry {scale})");
     }

@@ -34,7 +34,7 @@ use std::time::Duration;
 use eddy_simulator::{Actuators, State};
 use nalgebra::{Vector3, Vector6};
 
-pub use config::{DisturbanceFrame, MpcConfig, MpcConfigError, Prediction, SoftLimits, SqpMode};
+pub use config::{DisturbanceFrame, Jacobian, MpcConfig, MpcConfigError, Prediction, SoftLimits, SqpMode};
 pub use current::{CurrentEstimation, CurrentEstimator, ObserverResponse};
 pub use sqp::Mpc;
 pub use weights::{body_disturbance, q_v, r_weight, AdaptiveWeights, R_DOF};

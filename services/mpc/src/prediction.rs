@@ -17,6 +17,9 @@ use nalgebra::{Matrix6, Vector3, Vector6};
 use crate::config::{DisturbanceFrame, MpcConfig, Prediction};
 use crate::current::model_disturbance;
 
+mod sensitivity;
+pub(crate) use sensitivity::{Sensitivities, StateSensitivity};
+
 /// Largest h ρ the adaptive sub-steps allow (RK4 is stable to 2.79 on the real axis, 2.83 on the
 /// imaginary one).
 const STABLE_H_RHO: f64 = 2.0;
@@ -24,6 +27,8 @@ const STABLE_H_RHO: f64 = 2.0;
 const MAX_SUBSTEPS: u32 = 12;
 /// Velocity step of the stiffness estimate's finite differences (m/s, rad/s).
 const JAC_STEP: f64 = 1e-5;
+/// RK4's stage times as fractions of the step.
+const RK4_NODES: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
 
 /// A predicted trajectory: the state and the standing actuators at the start of each step
 /// (index 0: now; index i: after step i).
@@ -163,15 +168,12 @@ impl Predictor {
     }
 
     fn rk4(&self, x: &State, t0: f64, h: f64, ramp: &ActuatorRamp) -> State {
-        let f = |s: &State, tau: f64| self.derivative(s, &ramp.at(t0 + tau));
-        let k1 = f(x, 0.0);
-        let k2 = f(&add_scaled(x, &k1, h / 2.0), h / 2.0);
-        let k3 = f(&add_scaled(x, &k2, h / 2.0), h / 2.0);
-        let k4 = f(&add_scaled(x, &k3, h), h);
-        State {
-            eta: x.eta + (k1.eta + (k2.eta + k3.eta) * 2.0 + k4.eta) * (h / 6.0),
-            nu: x.nu + (k1.nu + (k2.nu + k3.nu) * 2.0 + k4.nu) * (h / 6.0),
+        let mut k = [State::default(); 4];
+        for s in 0..4 {
+            let y = if s == 0 { *x } else { add_scaled(x, &k[s - 1], RK4_NODES[s] * h) };
+            k[s] = self.derivative(&y, &ramp.at(t0 + RK4_NODES[s] * h));
         }
+        rk4_combine(x, &k, h)
     }
 
     /// ẋ of the nominal model in the current with ν̇ += J(η)⁻¹ d (Eq. 11's B_d d̂ term).
@@ -187,6 +189,14 @@ impl Predictor {
 
 fn add_scaled(x: &State, d: &State, h: f64) -> State {
     State { eta: x.eta + d.eta * h, nu: x.nu + d.nu * h }
+}
+
+/// x + h/6 (k1 + 2 k2 + 2 k3 + k4).
+fn rk4_combine(x: &State, k: &[State; 4], h: f64) -> State {
+    State {
+        eta: x.eta + (k[0].eta + (k[1].eta + k[2].eta) * 2.0 + k[3].eta) * (h / 6.0),
+        nu: x.nu + (k[0].nu + (k[1].nu + k[2].nu) * 2.0 + k[3].nu) * (h / 6.0),
+    }
 }
 
 #[cfg(test)]

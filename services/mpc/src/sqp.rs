@@ -1,5 +1,5 @@
 //! The SQP loop: from the previous plan shifted by one control period, Gauss-Newton steps on the
-//! condensed problem (finite-difference Jacobians of the horizon simulation), each QP solved by
+//! condensed problem (Jacobians of the horizon simulation, analytic or by finite differences), each QP solved by
 //! clarabel, each step accepted by a backtracking line search on the cost with its slack
 //! penalties; when no step length along the Gauss-Newton step lowers the cost, the step is
 //! recomputed with growing Levenberg-Marquardt damping.
@@ -13,7 +13,7 @@ use crate::config::{MpcConfig, MpcConfigError};
 use crate::cost::{Weights, N_ERR};
 use crate::horizon::{in_parallel, Candidate, Problem};
 use crate::plan::Moves;
-use crate::prediction::Predictor;
+use crate::prediction::{Predictor, Sensitivities};
 use crate::qp::{Qp, QpFailure};
 use crate::weights::{body_disturbance, q_v, r_weight};
 use crate::{MpcInput, MpcOutput, MpcStatus, PhaseTimes};
@@ -41,6 +41,8 @@ pub struct Mpc {
     coarse: Candidate,
     /// One scratch candidate per thread: the finite differences' and the line search's trials.
     scratch: Vec<Candidate>,
+    /// The analytic linearisation's matrices.
+    sensitivities: Sensitivities,
     /// The shifted previous plan: the start of the iterations and the fallback.
     shifted: Vec<f64>,
     step: Vec<f64>,
@@ -69,6 +71,7 @@ impl Mpc {
             current: Candidate::new(&config),
             coarse: Candidate::new(&config),
             scratch: (0..config.linearise_threads).map(|_| Candidate::new(&config)).collect(),
+            sensitivities: Sensitivities::new(3 * config.n_c),
             shifted: vec![0.0; 3 * config.n_c],
             step: vec![0.0; 3 * config.n_c],
             jac: vec![0.0; 3 * config.n_c * N_ERR * config.n_p],
@@ -119,7 +122,7 @@ impl Mpc {
             tracking[..6].copy_from_slice(&self.config.q_eta);
             tracking[6..].copy_from_slice(&q_v);
             let weights = Weights { tracking, effort: r_weight };
-            let problem = Problem::new(&self.predictor, &self.moves, &self.config.soft, input, u0, weights);
+            let problem = Problem::new(&self.predictor, &self.moves, &self.config, input, u0, weights);
             let mut parts = Parts {
                 mode_limits: self.config.mode.limits(),
                 deadline: self.config.time_budget.map(|b| started + b),
@@ -128,6 +131,7 @@ impl Mpc {
                 current: &mut self.current,
                 coarse: &mut self.coarse,
                 scratch: &mut self.scratch,
+                sensitivities: &mut self.sensitivities,
                 step: &mut self.step,
                 jac: &mut self.jac,
             };
@@ -174,6 +178,7 @@ struct Parts<'a> {
     current: &'a mut Candidate,
     coarse: &'a mut Candidate,
     scratch: &'a mut [Candidate],
+    sensitivities: &'a mut Sensitivities,
     step: &'a mut Vec<f64>,
     jac: &'a mut Vec<f64>,
 }
@@ -205,7 +210,7 @@ fn iterate(p: &mut Parts, problem: &Problem, times: &mut PhaseTimes) -> (Outcome
         if it > 0 && p.over_budget() {
             return (Outcome::Usable(MpcStatus::TimeBudget), it);
         }
-        timed(&mut times.linearise, || problem.linearise(p.current, p.coarse, p.scratch, p.jac));
+        timed(&mut times.linearise, || problem.linearise(p.current, p.coarse, p.scratch, p.sensitivities, p.jac));
         let iterate = Iterate { err: &p.current.err, jac: p.jac, z: &p.current.z, u0: &problem.u0 };
         timed(&mut times.condense, || p.qp_data.assemble(&iterate, &problem.weights, problem.moves, problem.soft));
         match damped_step(p, problem, times) {

@@ -115,6 +115,40 @@ impl ActuatorRamp {
     }
 }
 
+/// The slopes of [`ActuatorRamp::at`] at one time, per actuator [thrust, δ_s, δ_r]: ∂a(τ)/∂a(0)
+/// and ∂a(τ)/∂command (the linearisation of the actuators for the MPC).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RampSlopes {
+    pub wrt_start: [f64; 3],
+    pub wrt_command: [f64; 3],
+}
+
+impl ActuatorRamp {
+    /// The slopes at `tau` of the ramp made from `command`: a fin that has reached its target
+    /// follows the command (0 past the range's clamp), one still slewing follows its start; the
+    /// thrust follows the command, through its lag if it has one.
+    pub fn slopes(&self, command: &Actuators, tau: f64) -> RampSlopes {
+        let clamp_slope = |c: f64, t: f64| if c == t { 1.0 } else { 0.0 };
+        let (c, t, s) = (command.to_array(), self.target.to_array(), self.start.to_array());
+        let mut slopes = RampSlopes { wrt_start: [0.0; 3], wrt_command: [0.0; 3] };
+        let lag = match self.thrust_lag_s {
+            Some(lag) if lag > 0.0 => (-tau / lag).exp(),
+            _ => 0.0,
+        };
+        slopes.wrt_start[0] = lag;
+        slopes.wrt_command[0] = (1.0 - lag) * clamp_slope(c[0], t[0]);
+        for a in 1..3 {
+            let reached = tau > 0.0 && self.fin_rate_max * tau >= (t[a] - s[a]).abs();
+            if reached {
+                slopes.wrt_command[a] = clamp_slope(c[a], t[a]);
+            } else {
+                slopes.wrt_start[a] = 1.0;
+            }
+        }
+        slopes
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,6 +202,36 @@ mod tests {
         assert_eq!(ramp.at(0.05).delta_s, 0.001);
         assert_eq!(ramp.at(0.05).delta_r, -0.001);
         assert!((ramp.at(0.005).delta_s - limits.fin_rate_max * 0.005).abs() < 1e-15);
+    }
+
+    /// The slopes against central differences of the ramp, slewing, reaching and clamped, with
+    /// and without a thrust lag.
+    #[test]
+    fn slopes_match_central_differences() {
+        let h = 1e-7;
+        for lag in [None, Some(0.5)] {
+            let limits = ActuatorLimits { thrust_lag_s: lag, ..Default::default() };
+            let start = Actuators::new(20.0, 0.05, -0.1);
+            for command in [Actuators::new(40.0, 0.051, 0.3), Actuators::new(300.0, -0.5, -0.1005)] {
+                for tau in [0.0, 0.01, 0.2] {
+                    let ramp = ActuatorRamp::new(&limits, start, command);
+                    let slopes = ramp.slopes(&command, tau);
+                    for a in 0..3 {
+                        let bump = |v: Actuators, d: f64| {
+                            let mut x = v.to_array();
+                            x[a] += d;
+                            Actuators::from_array(x)
+                        };
+                        let at = |s: Actuators, c: Actuators| ActuatorRamp::new(&limits, s, c).at(tau).to_array()[a];
+                        let d_start = (at(bump(start, h), command) - at(bump(start, -h), command)) / (2.0 * h);
+                        let d_command = (at(start, bump(command, h)) - at(start, bump(command, -h))) / (2.0 * h);
+                        let what = format!("lag {lag:?}, {command:?}, tau {tau}, actuator {a}");
+                        assert!((d_start - slopes.wrt_start[a]).abs() < 1e-6, "{what}: start {d_start} vs {}", slopes.wrt_start[a]);
+                        assert!((d_command - slopes.wrt_command[a]).abs() < 1e-6, "{what}: command {d_command} vs {}", slopes.wrt_command[a]);
+                    }
+                }
+            }
+        }
     }
 
     #[test]

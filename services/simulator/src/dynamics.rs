@@ -7,6 +7,9 @@ use crate::actuators::Actuators;
 use crate::kinematics::{jacobian, jacobian_dot_nu, Attitude};
 use crate::params::Remus100Params;
 
+mod jacobian;
+pub use jacobian::DerivativeJacobian;
+
 /// The vehicle model: its parameters with the constant mass matrix and its inverse precomputed.
 #[derive(Clone, Debug)]
 pub struct Remus100 {

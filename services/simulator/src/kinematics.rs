@@ -57,6 +57,39 @@ impl Attitude {
         Matrix3::new(1.0, 0.0, -st, 0.0, cf, ct * sf, 0.0, -sf, ct * cf)
     }
 
+    /// ∂R/∂φ, ∂R/∂θ, ∂R/∂ψ of the rotation R = J1 (ZYX: R = R_z R_y R_x).
+    pub fn rotation_derivatives(&self) -> [Matrix3<f64>; 3] {
+        let r = self.rotation();
+        let yaw_axis_y = Vector3::new(-self.ss, self.cs, 0.0); // R_z e_y
+        [r * Vector3::<f64>::x().cross_matrix(), yaw_axis_y.cross_matrix() * r, Vector3::<f64>::z().cross_matrix() * r]
+    }
+
+    /// ∂(Rᵀ v)/∂Θ (3 × 3, one column per angle): how a fixed earth-frame vector turns in the body
+    /// frame.
+    pub fn body_vector_jacobian(&self, v: &Vector3<f64>) -> Matrix3<f64> {
+        let d = self.rotation_derivatives();
+        Matrix3::from_columns(&[d[0].transpose() * v, d[1].transpose() * v, d[2].transpose() * v])
+    }
+
+    /// ∂J2/∂φ and ∂J2/∂θ of the Euler-rate matrix J2(Θ).
+    pub(crate) fn euler_rates_derivatives(&self) -> [Matrix3<f64>; 2] {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let (tt, c2) = (st / ct, ct * ct);
+        [
+            Matrix3::new(0.0, cf * tt, -sf * tt, 0.0, -sf, -cf, 0.0, cf / ct, -sf / ct),
+            Matrix3::new(0.0, sf / c2, cf / c2, 0.0, 0.0, 0.0, 0.0, sf * st / c2, cf * st / c2),
+        ]
+    }
+
+    /// ∂(J2⁻¹ η̇2)/∂Θ (3 × 3): how the body rates of fixed Euler-angle rates η̇2 change with the
+    /// attitude.
+    pub fn body_rates_jacobian(&self, rates: &Vector3<f64>) -> Matrix3<f64> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let d_phi = Matrix3::new(0.0, 0.0, 0.0, 0.0, -sf, ct * cf, 0.0, -cf, -ct * sf);
+        let d_theta = Matrix3::new(0.0, 0.0, -ct, 0.0, 0.0, -st * sf, 0.0, 0.0, -st * cf);
+        Matrix3::from_columns(&[d_phi * rates, d_theta * rates, Vector3::zeros()])
+    }
+
     /// η̇ = J(η) ν at this attitude, Eq. (1).
     pub fn eta_dot(&self, nu: &Vector6<f64>) -> Vector6<f64> {
         let lin = self.rotation() * nu.fixed_rows::<3>(0);
@@ -109,24 +142,12 @@ pub fn jacobian_dot_nu(eta: &Vector6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
     let v = Vector3::new(nu[0], nu[1], nu[2]);
     let w = Vector3::new(nu[3], nu[4], nu[5]);
     // d/dt J1 = J1 S(ω), so J̇1 v = J1 (ω × v).
-    let lin = rotation(phi, theta, eta[5]) * w.cross(&v);
-    let rates = euler_rates(phi, theta) * w;
-    let ang = euler_rates_dphi(phi, theta) * w * rates[0] + euler_rates_dtheta(phi, theta) * w * rates[1];
+    let att = Attitude::new(phi, theta, eta[5]);
+    let lin = att.rotation() * w.cross(&v);
+    let rates = att.euler_rates() * w;
+    let [d_phi, d_theta] = att.euler_rates_derivatives();
+    let ang = d_phi * w * rates[0] + d_theta * w * rates[1];
     stack(&lin, &ang)
-}
-
-fn euler_rates_dphi(phi: f64, theta: f64) -> Matrix3<f64> {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let tt = st / ct;
-    Matrix3::new(0.0, cf * tt, -sf * tt, 0.0, -sf, -cf, 0.0, cf / ct, -sf / ct)
-}
-
-fn euler_rates_dtheta(phi: f64, theta: f64) -> Matrix3<f64> {
-    let (sf, cf) = phi.sin_cos();
-    let (st, ct) = theta.sin_cos();
-    let c2 = ct * ct;
-    Matrix3::new(0.0, sf / c2, cf / c2, 0.0, 0.0, 0.0, 0.0, sf * st / c2, cf * st / c2)
 }
 
 fn stack(top: &Vector3<f64>, bottom: &Vector3<f64>) -> Vector6<f64> {

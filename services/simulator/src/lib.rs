@@ -14,9 +14,9 @@ pub mod plant;
 pub mod sensor;
 pub mod simulator;
 
-pub use actuators::{ActuatorLimits, ActuatorRamp, Actuators};
+pub use actuators::{ActuatorLimits, ActuatorRamp, Actuators, RampSlopes};
 pub use current::{ConstantCurrent, CurrentField, NoCurrent, Vortex};
-pub use dynamics::{Remus100, State};
+pub use dynamics::{DerivativeJacobian, Remus100, State};
 pub use params::{PropTorque, Remus100Params};
 pub use plant::{Plant, PlantConfig};
 pub use sensor::{Sensor, SensorNoise};

@@ -154,6 +154,14 @@ impl Remus100Params {
         self.weight / self.gravity
     }
 
+    /// dK_prop/dT (N·m/N): the slope of [`Remus100Params::k_prop`].
+    pub fn k_prop_slope(&self) -> f64 {
+        match self.prop_torque {
+            PropTorque::Proportional => self.k_prop_cruise / self.t_cruise,
+            PropTorque::Constant => 0.0,
+        }
+    }
+
     /// Propeller roll torque K_prop (N·m) at thrust `thrust` (N).
     pub fn k_prop(&self, thrust: f64) -> f64 {
         match self.prop_torque {
