@@ -1,15 +1,17 @@
 //! The MPC's wall-clock time per control cycle over a whole mission, in real-time-iteration
-//! mode with one linearisation thread, with the exact Jacobian (`linearise_substeps` = the
-//! prediction's 2 instead of the default 1) and with `--linearise-threads`, and in full SQP (the
-//! paper's 50 iterations, tolerance 1e-4), measured in one run on the same mission, with the
-//! time split by phase (simulate, linearise, condense, QP):
+//! mode with one thread (the default: the exact analytic Jacobian), linearised on the coarse grid
+//! (`linearise_substeps` = 1 instead of the prediction's 2), with the finite-difference
+//! Jacobian, and with `--linearise-threads`, and in full SQP (the paper's 50
+//! iterations, tolerance 1e-4), measured in one run on the same mission, with the time split by
+//! phase (simulate, linearise, condense, QP):
 //!
 //! ```sh
 //! cargo run --release -p eddy-bench --bin mpc_cycle [-- --scenario vortex --duration 2500]
 //! ```
 //!
 //! The thread count changes no plan (the trajectories are bit-identical), only the time; the
-//! exact Jacobian changes the plans slightly (compare the RMSE column).
+//! coarse and the finite-difference Jacobians change the plans slightly (compare the RMSE
+//! column).
 //!
 //! The missions run in lockstep in this process (no other work on the cycle), so the figures
 //! are the controller's own cost. Prints a table and writes out/bench/mpc_cycle.json.
@@ -21,7 +23,7 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Parser;
 use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
-use eddy_mpc::{PhaseTimes, SqpMode};
+use eddy_mpc::{Jacobian, PhaseTimes, SqpMode};
 use serde::Serialize;
 
 /// Time the MPC per cycle over a whole mission, RTI against full SQP.
@@ -36,7 +38,7 @@ struct Args {
     /// Mission time limit (s)
     #[arg(long, default_value_t = 2500.0)]
     duration: f64,
-    /// Linearisation threads of the second RTI run and of the full SQP run
+    /// Threads of the multi-threaded RTI run
     #[arg(long, default_value_t = 2)]
     linearise_threads: usize,
     /// Skip the full-SQP run (about ten times as long as the RTI ones)
@@ -51,6 +53,7 @@ struct Args {
 #[derive(Serialize)]
 struct ModeStats {
     mode: &'static str,
+    jacobian: &'static str,
     linearise_threads: usize,
     linearise_substeps: u32,
     cycles: usize,
@@ -93,13 +96,21 @@ fn total(t: &PhaseTimes) -> Duration {
     t.simulate + t.linearise + t.condense + t.qp
 }
 
-/// One timed mission: the SQP mode, its name in the report, the linearisation's threads and
-/// its sub-steps (None: the default).
+/// One timed mission: the SQP mode, its name in the report, the Jacobian, the threads and
+/// the linearisation's sub-steps (None: the default).
 struct Variant {
     mode: SqpMode,
     name: &'static str,
+    jacobian: Jacobian,
     threads: usize,
     substeps: Option<u32>,
+}
+
+fn jacobian_name(j: Jacobian) -> &'static str {
+    match j {
+        Jacobian::Analytic => "analytic",
+        Jacobian::FiniteDifferences => "finite diff",
+    }
 }
 
 fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
@@ -107,6 +118,7 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
     scenario.duration_s = args.duration;
     let mut config = MissionConfig::new(scenario, args.controller);
     config.mpc.mode = v.mode;
+    config.mpc.jacobian = v.jacobian;
     config.mpc.linearise_threads = v.threads;
     config.mpc.linearise_substeps = v.substeps.unwrap_or(config.mpc.linearise_substeps);
     let linearise_substeps = config.mpc.linearise_substeps;
@@ -134,6 +146,7 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
     let at = |q: f64| cycles.get(last - (last as f64 * q).round() as usize).map_or(0.0, |c| c.total_ms);
     Ok(ModeStats {
         mode: v.name,
+        jacobian: jacobian_name(v.jacobian),
         linearise_threads: v.threads,
         linearise_substeps,
         cycles: cycles.len(),
@@ -155,27 +168,33 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let threads = args.linearise_threads;
-    let rti = |threads, substeps| Variant { mode: SqpMode::RealTimeIteration, name: "real-time iteration", threads, substeps };
-    let mut variants = vec![rti(1, None), rti(1, Some(2)), rti(threads, None)];
+    let rti = |jacobian, threads, substeps| Variant { mode: SqpMode::RealTimeIteration, name: "real-time iteration", jacobian, threads, substeps };
+    let mut variants = vec![
+        rti(Jacobian::Analytic, 1, None),
+        rti(Jacobian::Analytic, 1, Some(1)),
+        rti(Jacobian::FiniteDifferences, 1, None),
+        rti(Jacobian::Analytic, threads, None),
+    ];
     if !args.rti_only {
-        variants.push(Variant { mode: SqpMode::PAPER, name: "full SQP (50 it, 1e-4)", threads, substeps: None });
+        variants.push(Variant { mode: SqpMode::PAPER, name: "full SQP (50 it, 1e-4)", jacobian: Jacobian::Analytic, threads: 1, substeps: None });
     }
     let runs = variants.iter().map(|v| fly(&args, v)).collect::<anyhow::Result<Vec<_>>>()?;
     println!("MPC time per cycle, {} / {}, {} s mission (paper: 12.4 ms mean, 28.7 ms worst)", args.scenario, args.controller, args.duration);
-    println!("{:<24} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "threads", "lin sub", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
+    println!("{:<24} {:>11} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "jacobian", "threads", "lin sub", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
     for r in &runs {
         println!(
-            "{:<24} {:>7} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
-            r.mode, r.linearise_threads, r.linearise_substeps, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
+            "{:<24} {:>11} {:>7} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
+            r.mode, r.jacobian, r.linearise_threads, r.linearise_substeps, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms, r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.mpc_failures, r.rmse_m
         );
     }
     let ratio = |what: &str, a: &ModeStats, b: &ModeStats| {
         println!("{what}: median {:.2}x, p99 {:.2}x, max {:.2}x (same mission, same run)", a.p50_ms / b.p50_ms, a.p99_ms / b.p99_ms, a.max_ms / b.max_ms);
     };
-    ratio("RTI, default / exact Jacobian", &runs[0], &runs[1]);
-    ratio(&format!("RTI, 1 / {threads} threads"), &runs[0], &runs[2]);
+    ratio("RTI, default (exact) / coarse Jacobian", &runs[0], &runs[1]);
+    ratio("RTI, analytic / finite-difference Jacobian", &runs[0], &runs[2]);
+    ratio(&format!("RTI, 1 / {threads} threads"), &runs[0], &runs[3]);
     for r in &runs {
-        println!("slowest cycles, {}, {} threads, {} linearisation sub-steps: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode, r.linearise_threads, r.linearise_substeps);
+        println!("slowest cycles, {}, {} Jacobian, {} threads, {} linearisation sub-steps: t (s), total = simulate + linearise + condense + qp (ms), SQP iterations", r.mode, r.jacobian, r.linearise_threads, r.linearise_substeps);
         for w in &r.worst {
             println!(
                 "  t {:>8.2}  {:>7.3} = {:>6.3} + {:>6.3} + {:>6.3} + {:>6.3}  it {}",
@@ -183,8 +202,8 @@ fn main() -> anyhow::Result<()> {
             );
         }
     }
-    if let Some(full) = runs.get(3) {
-        ratio(&format!("full / RTI, {threads} threads"), full, &runs[2]);
+    if let Some(full) = runs.get(4) {
+        ratio("full SQP / RTI", full, &runs[0]);
     }
     if let Some(dir) = args.out.parent() {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

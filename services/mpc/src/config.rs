@@ -147,12 +147,13 @@ pub struct MpcConfig {
     /// lumped prediction is kept stable by the adaptive count. Paper layout 2 (25 ms).
     pub pred_substeps: u32,
     /// The fewest RK4 sub-steps per prediction step of the linearisation's simulation of the
-    /// plan (and, with finite differences, of its perturbed copies; the cost and the line
-    /// search keep `pred_substeps`); more when the state now needs them for RK4's stability, as
-    /// for the prediction, and `pred_substeps` in a cycle where the coarse trajectory strays
-    /// from the cost's. At most `pred_substeps`, which gives the exact Jacobian of the cost's
-    /// prediction. Default 1: half the linearisation's arithmetic, for a Jacobian within RK4's
-    /// O(h⁴) of the 2-sub-step one (measured in the README). Paper layout: 2.
+    /// plan (and, with finite differences, of its perturbed copies); more when the state now
+    /// needs them for RK4's stability, as for the prediction, and `pred_substeps` in a cycle
+    /// where the coarser trajectory strays from the cost's. At most `pred_substeps`, which
+    /// gives the exact Jacobian of the cost's prediction. Default 2, exact: with the analytic
+    /// Jacobian one sub-step saves 18 % of the median cycle but costs 27 % at p99 (cycles that
+    /// fall back to the fine grid linearise twice): 2500 s of the vortex, fteso-mpc, `mpc_cycle`
+    /// (p50 0.478 / 0.585 ms, p99 1.098 / 0.864 ms). Paper layout: 2.
     pub linearise_substeps: u32,
     /// How the tracking errors are linearised. Default `Analytic`, 3.5× faster than the finite
     /// differences (linearisation median 132 against 458 µs, whole cycle 0.69×: 150 s of
@@ -221,7 +222,7 @@ impl Default for MpcConfig {
             ts: 0.05,
             pred_dt: 0.2,
             pred_substeps: 2,
-            linearise_substeps: 1,
+            linearise_substeps: 2,
             jacobian: Jacobian::Analytic,
             move_blocks: vec![3, 6, 12, 18, 21],
             linearise_threads: 1,

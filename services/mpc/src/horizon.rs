@@ -291,7 +291,7 @@ mod tests {
         assert!(worst < 1e-5 * scale, "differs by {worst} (largest entry {scale})");
     }
 
-    /// The one-sub-step linearisation (the default) is the two-sub-step (exact) Jacobian to
+    /// The one-sub-step linearisation is the two-sub-step (exact, the default) Jacobian to
     /// within RK4's error: largest entry difference 1e-3 of the largest entry.
     #[test]
     fn coarse_linearisation_matches_the_exact_jacobian() {

@@ -137,11 +137,11 @@ fn kinematics_jacobian(att: &Attitude, dr: &[Matrix3<f64>; 3], nu: &Vector6<f64>
     let ang = Vector3::new(nu[3], nu[4], nu[5]);
     let dt = att.euler_rates_derivatives();
     let mut j = SMatrix::<f64, 6, 9>::zeros();
-    for a in 0..3 {
-        j.fixed_view_mut::<3, 1>(0, a).copy_from(&(dr[a] * lin));
+    for (a, d) in dr.iter().enumerate() {
+        j.fixed_view_mut::<3, 1>(0, a).copy_from(&(d * lin));
     }
-    for a in 0..2 {
-        j.fixed_view_mut::<3, 1>(3, a).copy_from(&(dt[a] * ang));
+    for (a, d) in dt.iter().enumerate() {
+        j.fixed_view_mut::<3, 1>(3, a).copy_from(&(d * ang));
     }
     j.fixed_view_mut::<3, 3>(0, 3).copy_from(&att.rotation());
     j.fixed_view_mut::<3, 3>(3, 6).copy_from(&att.euler_rates());
