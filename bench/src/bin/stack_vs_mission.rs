@@ -1,10 +1,11 @@
 //! The price of running the controller as separate processes: the same lockstep mission
 //! through the stack (`eddy up --mode lockstep`) and in one process (`eddy mission`), timed
 //! back to back in one run, reported as ratios, and checked to give byte-identical telemetry.
-//! The stack runs three times per pair: with the default launch (blocking waits, unpinned), with
-//! `wait = "spin"` for the three services, and with the three services pinned to core 0
-//! (blocking: each wake-up then hands the core over instead of waking an idle one). The latency
-//! tool blocks and is unpinned in all three:
+//! The stack runs four times per pair: with the default launch (blocking waits, unpinned), with
+//! `wait = "spin"` for the three services, spinning with the simulator and the observer on core 0
+//! and the MPC alone on core 1 (the MPC, the only long stage, never shares its core with a
+//! spinner), and with the three services pinned to core 0 (blocking: each wake-up then hands the
+//! core over instead of waking an idle one). The latency tool blocks and is unpinned in all:
 //!
 //! ```sh
 //! cargo build --release -p eddy-cli
@@ -66,9 +67,10 @@ fn timed(args: &Args, verb: &[&str], dir: &Path) -> anyhow::Result<f64> {
 }
 
 /// The stack's variants: name, launch file (None: the default).
-const VARIANTS: [(&str, Option<&str>); 3] = [
+const VARIANTS: [(&str, Option<&str>); 4] = [
     ("blocking waits", None),
     ("spinning waits", Some("[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n")),
+    ("spinning, MPC on core 1", Some("[processes.simulator]\nwait = \"spin\"\ncpu = 0\n[processes.observer]\nwait = \"spin\"\ncpu = 0\n[processes.mpc]\nwait = \"spin\"\ncpu = 1\n")),
     ("one core, blocking", Some("[processes.simulator]\ncpu = 0\n[processes.observer]\ncpu = 0\n[processes.mpc]\ncpu = 0\n")),
 ];
 
