@@ -42,7 +42,7 @@ impl TryFrom<u32> for MpcStatus {
 /// The actuator command of cycle `k`, with solver diagnostics.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v1::Command")]
+#[type_name("eddy::v2::Command")]
 pub struct Command {
     pub header: Header,
     /// Commanded thrust (N), stern plane delta_s (rad), rudder delta_r (rad).

@@ -10,7 +10,7 @@ use crate::{header_accessors, Header, Sample};
 /// The vehicle state measured by the simulator at cycle `k`.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v1::Measurement")]
+#[type_name("eddy::v2::Measurement")]
 pub struct Measurement {
     pub header: Header,
     /// Pose eta = (x, y, z, phi, theta, psi) in NED: m, m, m (positive
@@ -18,6 +18,10 @@ pub struct Measurement {
     pub eta: [f64; 6],
     /// Body-frame velocity nu = (u, v, w, p, q, r): m/s and rad/s.
     pub nu: [f64; 6],
+    /// Velocity through the water ν_r = ν − [R(Θ)ᵀ V_c; 0] (m/s, rad/s), as a DVL's water
+    /// track measures it: the velocity of the observer-less MPC, whose still-water model has no
+    /// other way to tell its own speed from the current's.
+    pub nu_r: [f64; 6],
     /// Actuators actually standing at the sample time: thrust (N), stern
     /// plane delta_s (rad), rudder delta_r (rad).
     pub actuators: [f64; 3],
@@ -42,12 +46,13 @@ impl Sample for Measurement {
         self.header.validate()?;
         check_values("eta", &self.eta, &POSE_BOUNDS)?;
         check_values("nu", &self.nu, &BODY_VELOCITY_BOUNDS)?;
+        check_values("nu_r", &self.nu_r, &BODY_VELOCITY_BOUNDS)?;
         check_values("actuators", &self.actuators, &ACTUATOR_BOUNDS)?;
         check_flags("flags", self.flags, Self::FAILSAFE)
     }
 }
 
-const _: () = assert!(size_of::<Measurement>() == 200 && align_of::<Measurement>() == 8);
+const _: () = assert!(size_of::<Measurement>() == 248 && align_of::<Measurement>() == 8);
 
 #[cfg(test)]
 mod tests {
@@ -64,6 +69,7 @@ mod tests {
             },
             eta: [10.0, -5.0, 30.0, 0.05, -0.1, 7.0],
             nu: [1.5, 0.1, -0.05, 0.01, 0.02, -0.03],
+            nu_r: [1.4, -0.3, -0.05, 0.01, 0.02, -0.03],
             actuators: [80.0, 0.1, -0.2],
             flags: Measurement::FAILSAFE,
             reserved: 0,
@@ -75,10 +81,11 @@ mod tests {
         assert_eq!(offset_of!(Measurement, header), 0);
         assert_eq!(offset_of!(Measurement, eta), 72);
         assert_eq!(offset_of!(Measurement, nu), 120);
-        assert_eq!(offset_of!(Measurement, actuators), 168);
-        assert_eq!(offset_of!(Measurement, flags), 192);
-        assert_eq!(offset_of!(Measurement, reserved), 196);
-        assert_eq!(size_of::<Measurement>(), 200);
+        assert_eq!(offset_of!(Measurement, nu_r), 168);
+        assert_eq!(offset_of!(Measurement, actuators), 216);
+        assert_eq!(offset_of!(Measurement, flags), 240);
+        assert_eq!(offset_of!(Measurement, reserved), 244);
+        assert_eq!(size_of::<Measurement>(), 248);
     }
 
     #[test]
@@ -97,6 +104,7 @@ mod tests {
                 }),
                 ("eta", |m| &mut m.eta),
                 ("nu", |m| &mut m.nu),
+                ("nu_r", |m| &mut m.nu_r),
                 ("actuators", |m| &mut m.actuators),
             ],
         );
@@ -105,10 +113,11 @@ mod tests {
     #[test]
     fn physical_bounds_are_enforced() {
         type Corrupt = fn(&mut Measurement);
-        let cases: [(Corrupt, &str, usize); 5] = [
+        let cases: [(Corrupt, &str, usize); 6] = [
             (|m| m.eta[2] = -2e6, "eta", 2),
             (|m| m.eta[3] = 2e6, "eta", 3),
             (|m| m.nu[0] = 25.0, "nu", 0),
+            (|m| m.nu_r[1] = -25.0, "nu_r", 1),
             (|m| m.actuators[0] = -1.0, "actuators", 0),
             (|m| m.actuators[2] = 0.35, "actuators", 2),
         ];

@@ -5,7 +5,8 @@ use std::str::FromStr;
 
 use eddy_observer::ObserverKind;
 
-/// `mpc` (no observer: measured state, d̂ = 0), `leso-mpc`, `fteso-mpc`.
+/// `mpc` (no observer: measured pose, velocity through the water, d̂ = 0), `leso-mpc`,
+/// `fteso-mpc`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ControllerKind {
     Mpc,

@@ -35,7 +35,8 @@ pub struct MissionConfig {
     pub mpc: MpcConfig,
     /// Nominal guidance speed U (m/s).
     pub speed: f64,
-    /// The ν of the MPC's state x̂. Default measured; the paper's: the observer's ν̂.
+    /// The ν of the MPC's state x̂. Default: measured, through the water for `mpc`
+    /// ([`VelocitySource::of`]); the paper's: the observer's ν̂.
     pub velocity: VelocitySource,
 }
 
@@ -56,7 +57,7 @@ impl MissionConfig {
         mpc.linearise_threads = o.linearise_threads.unwrap_or(mpc.linearise_threads);
         mpc.linearise_substeps = o.linearise_substeps.unwrap_or(mpc.linearise_substeps);
         let speed = o.speed_m_s.unwrap_or(DEFAULT_SPEED);
-        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity: VelocitySource::default() }
+        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity: VelocitySource::of(controller) }
     }
 
     /// Number of control periods the duration allows.

@@ -30,9 +30,10 @@ fn fly(controller: ControllerKind) -> (f64, f64) {
     (m.rmse_m, last_depth)
 }
 
-/// The observers also hold the path's 50 m depth, which the observer-less MPC misses by metres
-/// (its nominal model does not know the vehicle's drift). Measured (e36b7d2), RMSE: mpc 10.76 m
-/// (depth 43.8 m at 300 s), fteso-mpc 0.81 m, leso-mpc 0.82 m (50.0 m). The three fly at once,
+/// The observers hold the path's 50 m depth and a third of the observer-less MPC's cross-track
+/// error (its still-water model does not know the vehicle's drift). Measured when the
+/// observer-less MPC took the velocity through the water, RMSE: mpc 2.41 m, fteso-mpc 0.78 m,
+/// leso-mpc 0.76 m (all at 50.0 m depth after 300 s). The three fly at once,
 /// one thread each: this test is alone in its binary and would otherwise leave a core idle.
 #[test]
 fn the_first_300_s_of_the_vortex_mission() {

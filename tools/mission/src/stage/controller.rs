@@ -5,7 +5,9 @@ use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
 use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
 use eddy_simulator::kinematics::nu_from_eta_dot;
 use eddy_simulator::{Actuators, State};
-use nalgebra::{Vector2, Vector6};
+use nalgebra::{Vector2, Vector3, Vector6};
+
+use crate::controller::ControllerKind;
 
 /// Where the velocity ν of the MPC's state x̂ comes from.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -19,6 +21,22 @@ pub enum VelocitySource {
     Measured,
     /// ν̂ = J(z1)⁻¹ z2 of the observer: x̂ = [η_meas, ν̂], the paper's Sec. 2.5.
     Observer,
+    /// The measured velocity through the water ν_r, and no current (V̂_c = 0): the
+    /// observer-less MPC's (the default for `mpc`). Its still-water model then predicts the
+    /// vehicle's own motion right and only the drift wrong. Fed the ground velocity instead,
+    /// the model reads a 2 m/s current as the vehicle's own sway and surge and does not
+    /// propel: measured toward 120°, 2 N of thrust, RMSE 2258 m, not done in 3000 s.
+    ThroughWater,
+}
+
+impl VelocitySource {
+    /// The source of `controller`'s x̂: through the water without an observer, measured with.
+    pub fn of(controller: ControllerKind) -> Self {
+        match controller {
+            ControllerKind::Mpc => Self::ThroughWater,
+            ControllerKind::LesoMpc | ControllerKind::FtesoMpc => Self::Measured,
+        }
+    }
 }
 
 /// Guidance, current estimator and MPC with their reference buffer.
@@ -63,10 +81,14 @@ impl ControllerStage {
         let nu = match self.velocity {
             VelocitySource::Measured => Vector6::from(m.nu),
             VelocitySource::Observer => nu_from_eta_dot(&Vector6::from(e.z1), &Vector6::from(e.z2)),
+            VelocitySource::ThroughWater => Vector6::from(m.nu_r),
         };
         let x_hat = State { eta, nu };
         let (d_hat, actuators) = (Vector6::from(e.d_hat), Actuators::from_array(m.actuators));
-        let current = self.current.update(&x_hat, &actuators, &d_hat);
+        let current = match self.velocity {
+            VelocitySource::ThroughWater => Vector3::zeros(),
+            _ => self.current.update(&x_hat, &actuators, &d_hat),
+        };
         let here = self.guidance.update(&Vector2::new(eta[0], eta[1]));
         self.guidance.fill_reference(&here, eta[2], &current, self.mpc.config().pred_dt, &mut self.reference);
         let output = self.mpc.solve(&MpcInput { x_hat, d_hat, current, actuators, reference: &self.reference });

@@ -44,6 +44,7 @@ impl SimulatorStage {
             header: Header { seq: self.step_count(), sim_time_s: m.t, ..Header::default() },
             eta: m.eta.into(),
             nu: m.nu.into(),
+            nu_r: m.nu_r.into(),
             actuators: m.actuators.to_array(),
             flags: 0,
             reserved: 0,
