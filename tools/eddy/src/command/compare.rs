@@ -18,7 +18,8 @@ use crate::report::{MetricsFile, MissionLog};
 /// many at once as there are cores), each into --out/<scenario>-<controller>/ with the files
 /// of `eddy mission`, then writes:
 ///   summary.md    Tables 3–5 in the paper's layout, our numbers beside the paper's, with
-///                 the η_prop and k_s used
+///                 the η_prop and k_s used, and under each table whether FTESO beats LESO
+///                 and whether each observer beats the observer-less MPC
 ///   summary.json  the 9 metrics.json objects
 ///   <scenario>-track.png, <scenario>-cross_track.png   the three controllers overlaid
 #[derive(Debug, clap::Args)]
@@ -133,9 +134,27 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
                 theirs.unwrap_or_else(|| "-".into()),
             );
         }
+        findings(&mut md, |c| row_of(c).map(|m| m.metrics.rmse_m));
         md.push('\n');
     }
     md
+}
+
+/// The sentences under a table, from its cross-track RMSEs: FTESO against LESO, and each
+/// observer against the observer-less MPC (said whichever way they come out).
+fn findings(md: &mut String, rmse: impl Fn(ControllerKind) -> Option<f64>) {
+    let (fteso, leso) = (ControllerKind::FtesoMpc, ControllerKind::LesoMpc);
+    if let (Some(f), Some(l)) = (rmse(fteso), rmse(leso)) {
+        let verdict = if f < l { "better than" } else { "**not better** than" };
+        let _ = writeln!(md, "\nFTESO-MPC is {verdict} LESO-MPC here: cross-track RMSE {f:.2} against {l:.2} m.");
+    }
+    let Some(without) = rmse(ControllerKind::Mpc) else { return };
+    for c in [fteso, leso] {
+        if let Some(r) = rmse(c) {
+            let verdict = if r < without { "lowers" } else { "does **not** lower" };
+            let _ = writeln!(md, "{} {verdict} the observer-less MPC's RMSE: {r:.2} against {without:.2} m.", c.name().to_uppercase());
+        }
+    }
 }
 
 /// The three controllers' tracks and cross-track errors in one scenario, overlaid.
@@ -147,4 +166,24 @@ fn overlay(dir: &Path, scenario: &str, runs: &[&MissionLog]) -> anyhow::Result<(
     let lines = runs.iter().map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.t, x.cross_track)).collect() }).collect();
     let panel = [Panel { title: "cross-track error e_y", y_label: "m", lines }];
     plot::png(&dir.join(format!("{scenario}-cross_track.png")), (1400, 500), |a| plot::panels(a, &panel, 1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn findings_say_which_way_each_comparison_goes() {
+        let mut md = String::new();
+        findings(&mut md, |c| {
+            Some(match c {
+                ControllerKind::FtesoMpc => 4.78,
+                ControllerKind::LesoMpc => 3.74,
+                ControllerKind::Mpc => 4.0,
+            })
+        });
+        assert!(md.contains("FTESO-MPC is **not better** than LESO-MPC here: cross-track RMSE 4.78 against 3.74 m."), "{md}");
+        assert!(md.contains("FTESO-MPC does **not** lower the observer-less MPC's RMSE: 4.78 against 4.00 m."), "{md}");
+        assert!(md.contains("LESO-MPC lowers the observer-less MPC's RMSE: 3.74 against 4.00 m."), "{md}");
+    }
 }
