@@ -61,7 +61,7 @@ impl Bits {
     }
 
     fn sign(&mut self) -> f64 {
-        if self.next() % 2 == 0 {
+        if self.next().is_multiple_of(2) {
             1.0
         } else {
             -1.0
@@ -205,7 +205,7 @@ fn bad_command(i: u64, next: u64, bits: &mut Bits) -> Command {
             c.header.sim_time_s = bits.any();
         }
         // Valid, but of a cycle long past, or far ahead.
-        _ => c.header.seq = if bits.next() % 2 == 0 { 1 } else { u64::MAX - bits.next() % 1000 },
+        _ => c.header.seq = if bits.next().is_multiple_of(2) { 1 } else { u64::MAX - bits.next() % 1000 },
     }
     c
 }
@@ -287,7 +287,7 @@ fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
         1 => e.d_hat[bits.below(6)] = bits.sign() * f64::INFINITY,
         // A time before the start or beyond 1e9 s (the state's own ranges are not applied: a
         // finite state out of them is an observer that diverged, see `Estimate::malformed`).
-        2 => e.header.sim_time_s = if bits.next() % 2 == 0 { -0.05 } else { 2e9 },
+        2 => e.header.sim_time_s = if bits.next().is_multiple_of(2) { -0.05 } else { 2e9 },
         3 => e.header.layout_version = LAYOUT_VERSION.wrapping_add(1 + (bits.next() % 1000) as u32),
         4 => e.kind = 3 + (bits.next() % 1000) as u32,
         5 => e.flags = 1 << (8 + bits.below(24)),
@@ -299,7 +299,7 @@ fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
         }
         _ => {
             // Valid, but of a finished cycle, or of an older generation than the one in charge.
-            if bits.next() % 2 == 0 {
+            if bits.next().is_multiple_of(2) {
                 e.header.seq = 1;
                 e.header.sim_time_s = 0.05;
                 e.header.generation = 1;

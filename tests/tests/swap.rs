@@ -114,10 +114,10 @@ fn three_swaps_in_a_realtime_minute_miss_no_deadline() {
     assert_eq!(swaps.iter().map(|&i| rows[i].generation).collect::<Vec<_>>(), [2, 3, 4]);
     let ordinary = ordinary_steps(&rows, &swaps);
     for &i in &swaps {
-        for j in 0..6 {
+        for (j, &step) in ordinary.iter().enumerate() {
             let jump = (rows[i].d_hat[j] - rows[i - 1].d_hat[j]).abs();
-            eprintln!("swap at cycle {i}, d̂[{j}]: jump {jump:.4}, ordinary step at most {:.4}", ordinary[j]);
-            assert!(jump <= ordinary[j], "d̂[{j}] jumps by {jump} at cycle {i}; ordinary steps at most {}", ordinary[j]);
+            eprintln!("swap at cycle {i}, d̂[{j}]: jump {jump:.4}, ordinary step at most {step:.4}");
+            assert!(jump <= step, "d̂[{j}] jumps by {jump} at cycle {i}; ordinary steps at most {step}");
         }
     }
     let latency = json(&run, "latency.json");
