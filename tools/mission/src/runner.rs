@@ -57,7 +57,8 @@ impl MissionConfig {
         mpc.linearise_threads = o.linearise_threads.unwrap_or(mpc.linearise_threads);
         mpc.linearise_substeps = o.linearise_substeps.unwrap_or(mpc.linearise_substeps);
         let speed = o.speed_m_s.unwrap_or(DEFAULT_SPEED);
-        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity: VelocitySource::of(controller) }
+        let velocity = o.velocity.unwrap_or(VelocitySource::of(controller));
+        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity }
     }
 
     /// Number of control periods the duration allows.

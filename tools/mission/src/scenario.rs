@@ -9,6 +9,7 @@ use eddy_mpc::MpcConfig;
 use serde::Deserialize;
 
 use crate::metrics::EnergyConstants;
+use crate::stage::controller::VelocitySource;
 
 /// The paper's 9 waypoints, (East, North) in metres (Sec. 3.1).
 pub const PAPER_WAYPOINTS_EN: [[f64; 2]; 9] = [
@@ -99,6 +100,9 @@ pub struct ControllerOverrides {
     /// The FTESO's exponents: α of the homogeneous set (α, 2α − 1, 3α − 2), in (2/3, 1), or
     /// `"table2"` for Table 2's printed (0.5, 0.25, 0.125). Unset: α = 0.95.
     pub fteso_exponents: Option<FtesoExponents>,
+    /// The ν of the MPC's state: `"measured"` (the ground velocity, default with an observer),
+    /// `"through-water"` (ν_r, no current: default without one) or `"observer"` (ν̂).
+    pub velocity: Option<VelocitySource>,
 }
 
 /// `fteso_exponents` as written in a scenario file: a number (α) or a name.
@@ -341,6 +345,7 @@ mod tests {
         assert_eq!(s.current, CurrentSpec::Constant { speed_m_s: 1.0, direction_deg: 90.0 });
         assert_eq!(s.noise.seed, 7);
         assert_eq!(s.controller.omega0, Some(1.5));
+        assert_eq!(s.controller.velocity, Some(VelocitySource::Measured));
     }
 
     #[test]
@@ -355,6 +360,8 @@ mod tests {
         assert!(current.contains("current.speed_m_s"), "{current}");
         let kind = Scenario::from_toml("[current]\nkind = \"tidal\"\n").unwrap_err().to_string();
         assert!(kind.contains("tidal"), "{kind}");
+        let velocity = Scenario::from_toml("[controller]\nvelocity = \"doppler\"\n").unwrap_err().to_string();
+        assert!(velocity.contains("doppler") && velocity.contains("through-water"), "{velocity}");
         for bad in ["0", "3"] {
             let e = Scenario::from_toml(&format!("[controller]\nlinearise_substeps = {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("controller.linearise_substeps"), "{e}");

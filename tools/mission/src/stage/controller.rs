@@ -9,8 +9,10 @@ use nalgebra::{Vector2, Vector3, Vector6};
 
 use crate::controller::ControllerKind;
 
-/// Where the velocity ν of the MPC's state x̂ comes from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// Where the velocity ν of the MPC's state x̂ comes from (a scenario's `[controller]`
+/// `velocity = "measured" | "observer" | "through-water"`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum VelocitySource {
     /// The measured ν of the Measurement sample (default). The observers' ν̂ lags by seconds
     /// when d changes fast, and in a 2 m/s current d jumps by 60 m/s² (and 160 rad/s² in roll)
