@@ -156,8 +156,9 @@ pub struct MpcConfig {
     /// (p50 0.478 / 0.585 ms, p99 1.098 / 0.864 ms). Paper layout: 2.
     pub linearise_substeps: u32,
     /// How the tracking errors are linearised. Default `Analytic`, 3.5× faster than the finite
-    /// differences (linearisation median 132 against 458 µs, whole cycle 0.69×: 150 s of
-    /// current30, fteso-mpc, two alternating pairs); the paper does not say.
+    /// differences (linearisation median 132 against 458 µs, whole cycle 0.69×, both on the
+    /// 1-sub-step grid: 150 s of current30, fteso-mpc, two alternating pairs; on the default
+    /// exact grid, `mpc_cycle`: cycle median 0.579 against 0.809 ms); the paper does not say.
     pub jacobian: Jacobian,
     /// Length of each move in prediction steps, `n_c` entries. Default [3, 6, 12, 18, 21]: the
     /// moves start at 0, 0.6, 1.8, 4.2 and 7.8 s and cover the horizon, so the open-loop

@@ -95,10 +95,7 @@ impl<'a> Problem<'a> {
     /// The candidate's commands, trajectory and tracking errors in `substeps` RK4 steps per
     /// prediction step.
     fn simulate(&self, c: &mut Candidate, substeps: u32) {
-        self.moves.absolute(&self.u0, &c.z, &mut c.absolute);
-        self.moves.physical(&c.absolute, &mut c.commands);
-        c.traj.states[0] = self.x0;
-        c.traj.actuators[0] = self.a0;
+        self.start(c);
         self.predictor.simulate(&mut c.traj, 0, substeps, &c.commands, |i| self.moves.move_of_step(i));
         tracking_errors(&c.traj, &self.origin, self.reference, 0, &mut c.err);
     }
@@ -126,12 +123,18 @@ impl<'a> Problem<'a> {
         self.sensitivities(along, fine, sens, jac);
     }
 
-    /// The candidate's prediction in `substeps` RK4 steps per prediction step with ∂err/∂z.
-    fn sensitivities(&self, c: &mut Candidate, substeps: u32, sens: &mut Sensitivities, jac: &mut [f64]) {
+    /// The candidate's commands from its moves, and its trajectory's start: the state and the
+    /// actuators now.
+    fn start(&self, c: &mut Candidate) {
         self.moves.absolute(&self.u0, &c.z, &mut c.absolute);
         self.moves.physical(&c.absolute, &mut c.commands);
         c.traj.states[0] = self.x0;
         c.traj.actuators[0] = self.a0;
+    }
+
+    /// The candidate's prediction in `substeps` RK4 steps per prediction step with ∂err/∂z.
+    fn sensitivities(&self, c: &mut Candidate, substeps: u32, sens: &mut Sensitivities, jac: &mut [f64]) {
+        self.start(c);
         self.predictor.simulate_sensitivities(&mut c.traj, substeps, &c.commands, self.moves, sens, |i, x, s, n| {
             tracking_error_jacobian(x, &self.origin, &self.reference[i], s, n, i, jac)
         });

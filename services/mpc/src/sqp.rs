@@ -1,6 +1,6 @@
 //! The SQP loop: from the previous plan shifted by one control period, Gauss-Newton steps on the
-//! condensed problem (Jacobians of the horizon simulation, analytic or by finite differences), each QP solved by
-//! clarabel, each step accepted by a backtracking line search on the cost with its slack
+//! condensed problem (Jacobians of the horizon simulation, analytic or by finite differences),
+//! each QP solved by clarabel, each step accepted by a backtracking line search on the cost with its slack
 //! penalties; when no step length along the Gauss-Newton step lowers the cost, the step is
 //! recomputed with growing Levenberg-Marquardt damping.
 

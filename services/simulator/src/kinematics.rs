@@ -67,8 +67,7 @@ impl Attitude {
     /// ∂(Rᵀ v)/∂Θ (3 × 3, one column per angle): how a fixed earth-frame vector turns in the body
     /// frame.
     pub fn body_vector_jacobian(&self, v: &Vector3<f64>) -> Matrix3<f64> {
-        let d = self.rotation_derivatives();
-        Matrix3::from_columns(&[d[0].transpose() * v, d[1].transpose() * v, d[2].transpose() * v])
+        body_vector_jacobian(&self.rotation_derivatives(), v)
     }
 
     /// ∂J2/∂φ and ∂J2/∂θ of the Euler-rate matrix J2(Θ).
@@ -138,16 +137,20 @@ pub fn nu_from_eta_dot(eta: &Vector6<f64>, eta_dot: &Vector6<f64>) -> Vector6<f6
 /// J̇(η) ν: the part of η̈ = J̇ν + Jν̇ that comes from the rotating frame (the J̇ J⁻¹ x2 term of
 /// Eq. (4), which the paper prints as J J⁻¹ x2).
 pub fn jacobian_dot_nu(eta: &Vector6<f64>, nu: &Vector6<f64>) -> Vector6<f64> {
-    let (phi, theta) = (eta[3], eta[4]);
     let v = Vector3::new(nu[0], nu[1], nu[2]);
     let w = Vector3::new(nu[3], nu[4], nu[5]);
     // d/dt J1 = J1 S(ω), so J̇1 v = J1 (ω × v).
-    let att = Attitude::new(phi, theta, eta[5]);
+    let att = Attitude::of(eta);
     let lin = att.rotation() * w.cross(&v);
     let rates = att.euler_rates() * w;
     let [d_phi, d_theta] = att.euler_rates_derivatives();
     let ang = d_phi * w * rates[0] + d_theta * w * rates[1];
     stack(&lin, &ang)
+}
+
+/// ∂(Rᵀ v)/∂Θ from the rotation's derivatives `dr` ([`Attitude::rotation_derivatives`]).
+pub(crate) fn body_vector_jacobian(dr: &[Matrix3<f64>; 3], v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_columns(&[dr[0].tr_mul(v), dr[1].tr_mul(v), dr[2].tr_mul(v)])
 }
 
 fn stack(top: &Vector3<f64>, bottom: &Vector3<f64>) -> Vector6<f64> {

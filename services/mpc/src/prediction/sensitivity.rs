@@ -18,11 +18,9 @@ pub(crate) type StateSensitivity = [SVector<f64, 12>];
 /// RK4's weights of the stage slopes (over 6).
 const RK4_WEIGHTS: [f64; 4] = [1.0, 2.0, 2.0, 1.0];
 
-/// One decision variable's sensitivities during a step.
+/// One decision variable's sensitivities during a step, besides its state's.
 #[derive(Clone, Copy, Default)]
 struct Column {
-    /// ∂x/∂z_k of the state at the start of the step being taken.
-    state: SVector<f64, 12>,
     /// ∂a/∂z_k of the actuators standing at that start.
     actuators: Vector3<f64>,
     /// ∂u_j/∂z_k of the command of the move being flown.
@@ -35,7 +33,7 @@ struct Column {
 /// The propagation's columns, allocated once for n_z decision variables.
 pub(crate) struct Sensitivities {
     columns: Vec<Column>,
-    /// The state part of `columns`, handed to the caller after each step.
+    /// ∂x/∂z_k of the state at the start of the step being taken, per column k.
     state: Vec<SVector<f64, 12>>,
 }
 
@@ -76,38 +74,47 @@ impl Predictor {
             let ramp = ActuatorRamp::new(&self.limits, traj.actuators[i], commands[j]);
             let mut x = traj.states[i];
             for s in 0..substeps {
-                x = self.rk4_sensitivity(&x, f64::from(s) * h, h, &ramp, &commands[j], &mut sens.columns[..n]);
+                x = self.rk4_sensitivity(&x, f64::from(s) * h, h, &ramp, &commands[j], &mut sens.columns[..n], &mut sens.state[..n]);
             }
             traj.states[i + 1] = x;
             traj.actuators[i + 1] = ramp.at(self.dt);
             let end = ramp.slopes(&commands[j], self.dt);
-            for (c, out) in sens.columns[..n].iter_mut().zip(&mut sens.state) {
+            for c in &mut sens.columns[..n] {
                 c.actuators = ramp_sensitivity(&c.actuators, &c.command, &end);
-                *out = c.state;
             }
             on_step(i, &x, &sens.state, n);
         }
     }
 
-    /// One RK4 step of `rk4` with ∂x/∂z carried along each column: ∂k_s = ∂f/∂x ∂y_s +
-    /// ∂f/∂u ∂a(τ_s), ∂y_s = ∂x + c_s h ∂k_{s−1}, ∂x' = ∂x + h/6 Σ w_s ∂k_s.
-    fn rk4_sensitivity(&self, x: &State, t0: f64, h: f64, ramp: &ActuatorRamp, command: &Actuators, columns: &mut [Column]) -> State {
+    /// One RK4 step of `rk4` with ∂x/∂z carried along each column (`states` the columns' ∂x):
+    /// ∂k_s = ∂f/∂x ∂y_s + ∂f/∂u ∂a(τ_s), ∂y_s = ∂x + c_s h ∂k_{s−1}, ∂x' = ∂x + h/6 Σ w_s ∂k_s.
+    #[allow(clippy::too_many_arguments)]
+    fn rk4_sensitivity(
+        &self,
+        x: &State,
+        t0: f64,
+        h: f64,
+        ramp: &ActuatorRamp,
+        command: &Actuators,
+        columns: &mut [Column],
+        states: &mut [SVector<f64, 12>],
+    ) -> State {
         let mut k = [State::default(); 4];
         for s in 0..4 {
             let tau = t0 + RK4_NODES[s] * h;
             let y = if s == 0 { *x } else { add_scaled(x, &k[s - 1], RK4_NODES[s] * h) };
             let jac = self.derivative_jacobian(&y, &ramp.at(tau));
             let slopes = ramp.slopes(command, tau);
-            for c in columns.iter_mut() {
-                let stage = if s == 0 { c.state } else { c.state + c.slope * (RK4_NODES[s] * h) };
+            for (c, state) in columns.iter_mut().zip(states.iter()) {
+                let stage = if s == 0 { *state } else { state + c.slope * (RK4_NODES[s] * h) };
                 let stage_actuators = ramp_sensitivity(&c.actuators, &c.command, &slopes);
                 c.slope = jac.wrt_state * stage.fixed_rows::<9>(3) + jac.wrt_actuators * stage_actuators;
                 c.slope_sum = if s == 0 { c.slope } else { c.slope_sum + c.slope * RK4_WEIGHTS[s] };
             }
             k[s] = jac.f;
         }
-        for c in columns.iter_mut() {
-            c.state += c.slope_sum * (h / 6.0);
+        for (c, state) in columns.iter().zip(states.iter_mut()) {
+            *state += c.slope_sum * (h / 6.0);
         }
         rk4_combine(x, &k, h)
     }

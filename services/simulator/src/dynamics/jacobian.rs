@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, SMatrix, Vector3, Vector6};
 
 use super::{body_current, Remus100, State};
 use crate::actuators::Actuators;
-use crate::kinematics::Attitude;
+use crate::kinematics::{body_vector_jacobian, Attitude};
 
 /// ẋ and its derivatives at one state.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,7 +29,7 @@ impl Remus100 {
         let mut wrt_state = SMatrix::<f64, 12, 9>::zeros();
         wrt_state.fixed_view_mut::<6, 9>(0, 0).copy_from(&kinematics_jacobian(&att, &dr, &x.nu));
         // ∂ν_c/∂Θ (linear part): the current turning in the body frame.
-        let current_turn = Matrix3::from_columns(&[dr[0].tr_mul(v_c), dr[1].tr_mul(v_c), dr[2].tr_mul(v_c)]);
+        let current_turn = body_vector_jacobian(&dr, v_c);
         let (forces_state, forces_act) = self.force_jacobians(&att, &current_turn, &x.nu, act, v_c);
         wrt_state.fixed_view_mut::<6, 9>(6, 0).copy_from(&(self.mass_inv * forces_state));
         let mut wrt_actuators = SMatrix::<f64, 12, 3>::zeros();

@@ -11,15 +11,14 @@ use crate::controller::ControllerKind;
 
 /// Where the velocity ν of the MPC's state x̂ comes from (a scenario's `[controller]`
 /// `velocity = "measured" | "observer" | "through-water"`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VelocitySource {
-    /// The measured ν of the Measurement sample (default). The observers' ν̂ lags by seconds
+    /// The measured ν of the Measurement sample (the default with an observer). The observers' ν̂ lags by seconds
     /// when d changes fast, and in a 2 m/s current d jumps by 60 m/s² (and 160 rad/s² in roll)
     /// within seconds of the start at rest: ν̂ is then off by metres per second, radians per
     /// second in roll. Measured, 300 s, LESO-MPC, 2 m/s toward 30°: with ν̂ 1626 failed cycles,
     /// RMSE 160 m; with the measured ν none, 9.9 m.
-    #[default]
     Measured,
     /// ν̂ = J(z1)⁻¹ z2 of the observer: x̂ = [η_meas, ν̂], the paper's Sec. 2.5.
     Observer,
