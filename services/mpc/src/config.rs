@@ -343,9 +343,10 @@ impl MpcConfig {
 
     fn validate_current(&self) -> Result<(), MpcConfigError> {
         let c = &self.current;
-        check("current.regularisation", positive(c.regularisation), c.regularisation, "finite and > 0")?;
+        check("current.initial_sigma", positive(c.initial_sigma), c.initial_sigma, "finite and > 0")?;
+        check("current.d_noise", positive(c.d_noise), c.d_noise, "finite and > 0")?;
+        check("current.drift", non_negative(c.drift), c.drift, "finite and >= 0")?;
         check("current.max_speed", positive(c.max_speed), c.max_speed, "finite and > 0")?;
-        check("current.max_rate", c.max_rate > 0.0, c.max_rate, "> 0 (infinite: no limit)")?;
         let response_ok = c.response.as_ref().is_none_or(ObserverResponse::is_valid);
         check("current.response", response_ok, &c.response, "None, or positive Hurwitz gains (β1 β2 > β3) and τ > 0")
     }

@@ -10,20 +10,27 @@
 //!
 //! d̂ lags the true d by seconds ([`lag`]), so the model's side is passed through the same lag:
 //! each update linearises d_model at the last estimate, d_model(V) ≈ c + J V with
-//! c = d_model(V̂) − J V̂ and J = ∂d_model/∂V (forward differences), filters c and J through the
-//! observer's response H, and takes the regularised Gauss-Newton step
+//! c = d_model(V̂) − J V̂ and J = ∂d_model/∂V (forward differences), and filters c and J through
+//! the observer's response H (the filter's memory carries the earlier linearisations).
 //!
-//! min |H[c] + H[J] V − d̂|² + μ |V − V̂|²,
+//! The estimate is a Kalman filter of a current that drifts as a random walk (`drift`), seen
+//! through H[c] + H[J] V = d̂ + e with e the observer's error (`d_noise` per channel), from a
+//! prior of still water ± `initial_sigma`. In information form each update is the regularised
+//! Gauss-Newton step
 //!
-//! one step per update (the filter's memory carries the earlier linearisations). The Tikhonov term
-//! is needed: along the vehicle's axis the current shows only through the weak surge drag
-//! (2·|X_u|u|| u_r / m ≈ 0.2 m/s² per m/s at 2 m/s), and at rest every sensitivity vanishes (all
-//! damping is quadratic), so without it the estimate would follow the observer's noise along the
-//! weak direction, or be undefined. With it each direction converges at the rate σ² / (σ² + μ)
-//! per update, σ its sensitivity, and a d̂ that stays at zero leaves the estimate where it is.
-//! The change per update is limited as well (`max_rate`).
+//! min |H[c] + H[J] V − d̂|² / σ_d² + (V − V̂)ᵀ P⁻¹ (V − V̂),
 //!
-//! Pure and allocation-free: a 2 × 2 solve per update.
+//! P the estimate's covariance before the update, and P ← (H[J]ᵀH[J] / σ_d² + P⁻¹)⁻¹ after it.
+//! The prior term is needed: along the vehicle's axis the current shows only through the weak
+//! surge drag (2·|X_u|u|| u_r / m ≈ 0.2 m/s² per m/s at 2 m/s), and at rest every sensitivity
+//! vanishes (all damping is quadratic), so without it the estimate would follow the observer's
+//! noise along the weak direction, or be undefined. A direction that is seen converges as fast
+//! as the information it gets allows: within seconds at the start, when P is the prior's, and
+//! then with a gain that settles where the drift's growth of P balances the information; a
+//! direction that is not seen (at rest, J = 0) keeps its estimate, and its P grows back toward
+//! the prior.
+//!
+//! Pure and allocation-free: 2 × 2 solves per update.
 
 mod lag;
 
@@ -39,30 +46,27 @@ const FD_STEP: f64 = 1e-4;
 /// Settings of the current estimator.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CurrentEstimation {
-    /// μ ((m/s²)² per (m/s)²): weight of the pull toward the previous estimate. Default 2: the
-    /// sway direction (σ ≈ 1 m/s² per m/s at 2 m/s through the water, from the lift term Y_uv)
-    /// converges within a few cycles, the surge direction (σ ≈ 0.2) with a time constant of
-    /// about 2.5 s (0.05 s cycles), which smooths the observer's noise along it. Measured, vortex,
-    /// LESO-MPC, 400 s: μ = 2 RMSE 0.67 m, μ = 20 0.69 m.
-    pub regularisation: f64,
+    /// σ_0 (m/s): the prior's standard deviation of each horizontal component around still water.
+    /// Default 1: ocean currents are mostly below 2 m/s.
+    pub initial_sigma: f64,
+    /// σ_d (m/s²): standard deviation of the observer's error on each translational channel of d̂,
+    /// after its lag. Default 3: measured, 2 m/s toward 30°, t > 150 s, d̂ against the true d
+    /// 2 s before: LESO 2.2 / 1.7 / 0.7, FTESO 3.9 / 3.0 / 1.1 m/s² (x, y, z).
+    pub d_noise: f64,
+    /// q (m/s per √s): the current's random walk, P grows by q² per second. Default 0.02: the
+    /// vortex's current changes by < 0.05 m/s per s along the path.
+    pub drift: f64,
     /// Largest speed (m/s) the estimate may take. Default 5 (the scenarios' limit).
     pub max_speed: f64,
-    /// Largest change of the estimate (m/s per s). Default 0.05: 2 m/s is reached 40 s after the
-    /// start (while the vehicle dives), and a d̂ that no current explains (an observer far from
-    /// convergence, a sharp turn) moves the estimate by at most 2.5 mm/s per cycle; the vortex's
-    /// current changes by < 0.05 m/s per s along the path. Measured, FTESO-MPC, full missions
-    /// (30° / 120° / vortex, RMSE and time): 0.05: 4.8 m in 882 s / 9.4 m in 2495 s / 2.0 m in
-    /// 3406 s; 0.2: 3.6 m in 929 s / 5.8 m, not done in 3000 s (the vehicle weaves ±1 rad in
-    /// heading) / 2.6 m, not done in 3600 s.
-    pub max_rate: f64,
     /// How the observer's d̂ follows the true d; `None`: without lag (an exact d̂).
     pub response: Option<ObserverResponse>,
 }
 
 impl Default for CurrentEstimation {
-    /// μ = 2, 5 m/s, 0.05 m/s², no lag: set `response` to the observer's that feeds d̂.
+    /// σ_0 = 1 m/s, σ_d = 3 m/s², q = 0.02 m/s per √s, 5 m/s, no lag: set `response` to the
+    /// observer's that feeds d̂.
     fn default() -> Self {
-        Self { regularisation: 2.0, max_speed: 5.0, max_rate: 0.05, response: None }
+        Self { initial_sigma: 1.0, d_noise: 3.0, drift: 0.02, max_speed: 5.0, response: None }
     }
 }
 
@@ -72,30 +76,39 @@ pub fn model_disturbance(model: &Remus100, x: &State, act: &Actuators, v_c: &Vec
     model.eta_ddot(x, act, v_c) - model.eta_ddot(x, act, &Vector3::zeros())
 }
 
-/// The estimator: its settings, the nominal model, the observer's lag and the last estimate.
+/// The estimator: its settings, the nominal model, the observer's lag, the last estimate and its
+/// covariance.
 #[derive(Clone, Debug)]
 pub struct CurrentEstimator {
     model: Remus100,
     config: CurrentEstimation,
     lag: Option<Lag>,
-    /// Largest change per update (m/s): `max_rate` × the update period.
-    max_change: f64,
+    /// q² × the update period: P's growth per update ((m/s)²).
+    growth: f64,
     /// [V_N, V_E] (m/s).
     estimate: Vector2<f64>,
+    /// P ((m/s)²).
+    covariance: Matrix2<f64>,
 }
 
 impl CurrentEstimator {
     /// An estimator on the nominal model `model`, updated every `period` seconds, starting from
-    /// still water.
+    /// still water with the prior's covariance.
     pub fn new(model: Remus100, config: CurrentEstimation, period: f64) -> Self {
         let lag = config.response.as_ref().map(|r| Lag::new(r, period));
-        let max_change = config.max_rate * period;
-        Self { model, config, lag, max_change, estimate: Vector2::zeros() }
+        let growth = config.drift.powi(2) * period;
+        let covariance = Matrix2::identity() * config.initial_sigma.powi(2);
+        Self { model, config, lag, growth, estimate: Vector2::zeros(), covariance }
     }
 
     /// The last estimate, earth frame [V_N, V_E, 0] (m/s).
     pub fn estimate(&self) -> Vector3<f64> {
         Vector3::new(self.estimate[0], self.estimate[1], 0.0)
+    }
+
+    /// Standard deviations (m/s) of the estimate's two components [V_N, V_E].
+    pub fn sigma(&self) -> Vector2<f64> {
+        Vector2::new(self.covariance[(0, 0)].sqrt(), self.covariance[(1, 1)].sqrt())
     }
 
     /// Updates the estimate from the state x̂, the actuators standing and d̂ (earth frame) of
@@ -109,14 +122,25 @@ impl CurrentEstimator {
         let seen = self.lag.as_mut().map_or(signals, |l| l.step(&signals));
         let (c, jac) = (seen.column(0).into_owned(), Matrix3x2::from_columns(&[seen.column(1), seen.column(2)]));
         let target = Vector3::new(d_hat[0], d_hat[1], d_hat[2]) - c;
-        let mu = self.config.regularisation;
-        let normal = jac.transpose() * jac + Matrix2::identity() * mu;
-        let rhs = jac.transpose() * target + self.estimate * mu;
-        if let Some(v) = normal.cholesky().map(|ch| ch.solve(&rhs)).filter(|v| v.iter().all(|c| c.is_finite())) {
-            let next = self.estimate + clamp_norm(v - self.estimate, self.max_change);
-            self.estimate = clamp_norm(next, self.config.max_speed);
+        if let Some((v, p)) = self.kalman_step(&jac, &target) {
+            self.estimate = clamp_norm(v, self.config.max_speed);
+            self.covariance = p;
         }
         self.estimate()
+    }
+
+    /// The prediction (P grows by the drift, at most back to the prior) and the measurement
+    /// update in information form: the new estimate and its covariance, `None` if not finite.
+    fn kalman_step(&self, jac: &Matrix3x2<f64>, target: &Vector3<f64>) -> Option<(Vector2<f64>, Matrix2<f64>)> {
+        let mut grown = (self.covariance + Matrix2::identity() * self.growth).symmetric_eigen();
+        grown.eigenvalues.apply(|l| *l = l.min(self.config.initial_sigma.powi(2)));
+        let info = grown.recompose().try_inverse()?;
+        let noise = self.config.d_noise.powi(2);
+        let normal = jac.transpose() * jac / noise + info;
+        let rhs = jac.transpose() * target / noise + info * self.estimate;
+        let covariance = normal.cholesky()?.inverse();
+        let v = covariance * rhs;
+        (v.iter().chain(covariance.iter()).all(|c| c.is_finite())).then_some((v, covariance))
     }
 
     /// d_model(V) ≈ c + J V around the estimate: (c, J) on the translational channels.
@@ -142,6 +166,9 @@ fn clamp_norm(v: Vector2<f64>, max: f64) -> Vector2<f64> {
 mod tests {
     use super::*;
     use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig, Remus100Params};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, Normal};
 
     fn nominal() -> Remus100 {
         Remus100::new(Remus100Params::default())
@@ -159,9 +186,15 @@ mod tests {
         Plant::new(Remus100Params::default(), PlantConfig::default(), State { eta, nu }).with_actuators(act)
     }
 
-    /// Runs `cycles` updates on the plant's true d, frozen; returns every estimate.
+    /// Settings for an exact d̂: σ_d = 0.1 m/s² (a 30th of a real observer's).
+    fn exact() -> CurrentEstimation {
+        CurrentEstimation { d_noise: 0.1, ..CurrentEstimation::default() }
+    }
+
+    /// Runs `cycles` updates on the plant's true d, frozen, with [`exact`] settings; returns
+    /// every estimate.
     fn estimates(plant: &Plant, current: &ConstantCurrent, cycles: usize) -> Vec<Vector3<f64>> {
-        let mut est = CurrentEstimator::new(nominal(), CurrentEstimation::default(), 0.05);
+        let mut est = CurrentEstimator::new(nominal(), exact(), 0.05);
         let d = plant.disturbance(&nominal(), current);
         (0..cycles).map(|_| est.update(plant.state(), &plant.actuators(), &d)).collect()
     }
@@ -181,8 +214,9 @@ mod tests {
     }
 
     /// With sway at zero relative velocity, the sway direction still converges (lift term
-    /// Y_uv u_r v_r), the surge direction more slowly; the rate limit (0.05 m/s per s) lets
-    /// 2 m/s be reached no sooner than after 40 s.
+    /// Y_uv u_r v_r), the surge direction more slowly: the prior's covariance lets the first
+    /// seconds move the estimate by metres per second, where the drift alone would allow
+    /// centimetres.
     #[test]
     fn converges_within_seconds_in_straight_flight() {
         let current = ConstantCurrent { speed: 2.0, direction: 1.0 };
@@ -190,13 +224,65 @@ mod tests {
         let plant = plant_in(&current, 0.3, 2.2, 0.0);
         let all = estimates(&plant, &current, 1200);
         let error = |k: usize| (all[k] - truth).norm();
-        println!("error after 40 s {:.3}, 50 s {:.4}, 60 s {:.5} m/s", error(799), error(999), error(1199));
-        assert!(error(999) < 0.05, "after 50 s: {}", error(999));
+        println!("error after 1 s {:.3}, 5 s {:.3}, 20 s {:.4}, 60 s {:.5} m/s", error(19), error(99), error(399), error(1199));
+        assert!(error(99) < 0.5, "after 5 s: {}", error(99));
+        assert!(error(399) < 0.05, "after 20 s: {}", error(399));
         assert!(error(1199) < 0.01, "after 60 s: {}", error(1199));
-        let step = CurrentEstimation::default().max_rate * 0.05;
-        for k in 1..1200 {
-            assert!((all[k] - all[k - 1]).norm() <= step + 1e-12, "cycle {k}: faster than the rate limit");
+    }
+
+    /// The covariance: a direction that is seen becomes certain; drifting with the estimated
+    /// water (ν_r = 0: every sensitivity vanishes) nothing is seen, the estimate (which explains
+    /// d̂ there) stays and P grows back toward the prior's, never beyond it.
+    #[test]
+    fn the_covariance_shrinks_when_seen_and_grows_back_to_the_prior_at_rest() {
+        let current = ConstantCurrent { speed: 1.0, direction: 2.0 };
+        let plant = plant_in(&current, 0.3, 2.0, 0.1);
+        let d = plant.disturbance(&nominal(), &current);
+        let config = CurrentEstimation { drift: 0.2, ..exact() };
+        let mut est = CurrentEstimator::new(nominal(), config.clone(), 0.05);
+        assert_eq!(est.sigma(), Vector2::repeat(config.initial_sigma));
+        for _ in 0..200 {
+            est.update(plant.state(), &plant.actuators(), &d);
         }
+        let (seen, held) = (est.sigma(), est.estimate());
+        assert!(seen.max() < 0.3 * config.initial_sigma, "σ after 10 s seen: {seen:?}");
+        let eta = plant.state().eta;
+        let nu_c = eddy_simulator::kinematics::rotation(eta[3], eta[4], eta[5]).transpose() * held;
+        let drifting = State { eta, nu: Vector6::new(nu_c[0], nu_c[1], nu_c[2], 0.0, 0.0, 0.0) };
+        let explained = model_disturbance(&nominal(), &drifting, &Actuators::default(), &held);
+        let mut previous = seen;
+        for k in 0..4000 {
+            let v = est.update(&drifting, &Actuators::default(), &explained);
+            assert!((v - held).norm() < 1e-9, "cycle {k}, drifting: moved to {v:?} from {held:?}");
+            let sigma = est.sigma();
+            assert!(sigma.iter().zip(previous.iter()).all(|(s, p)| s + 1e-12 >= *p), "cycle {k}: σ shrank at rest: {sigma:?} from {previous:?}");
+            assert!(sigma.max() <= config.initial_sigma * (1.0 + 1e-12), "cycle {k}: σ {sigma:?} beyond the prior");
+            previous = sigma;
+        }
+        assert!(previous.min() > 0.9 * config.initial_sigma, "σ after 200 s at rest: {previous:?}");
+    }
+
+    /// d̂ with white noise of the configured σ_d: the estimate stays within its own 3σ.
+    #[test]
+    fn the_error_stays_within_the_estimates_own_sigma_under_noise() {
+        let current = ConstantCurrent { speed: 1.5, direction: -0.7 };
+        let truth = current.velocity(&Vector3::zeros(), 0.0);
+        let plant = plant_in(&current, 2.0, 2.2, 0.15);
+        let d = plant.disturbance(&nominal(), &current);
+        let config = CurrentEstimation::default();
+        let mut est = CurrentEstimator::new(nominal(), config.clone(), 0.05);
+        let (mut rng, noise) = (ChaCha8Rng::seed_from_u64(7), Normal::new(0.0, config.d_noise).unwrap());
+        let mut outside = 0;
+        for k in 0..6000 {
+            let noisy = d + Vector6::from_fn(|_, _| noise.sample(&mut rng));
+            let v = est.update(plant.state(), &plant.actuators(), &noisy);
+            let (error, sigma) = (v - truth, est.sigma());
+            if k >= 400 && (error[0].abs() > 3.0 * sigma[0] || error[1].abs() > 3.0 * sigma[1]) {
+                outside += 1;
+            }
+        }
+        println!("cycles outside 3σ: {outside} of 5600");
+        assert!(outside < 56, "{outside} of 5600 cycles outside 3σ");
     }
 
     /// d̂ ≈ 0 (still water, or the observer-less controller's d̂ = 0), with the vehicle at rest

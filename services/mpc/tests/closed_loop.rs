@@ -27,7 +27,7 @@ fn steady_cross_track(config: MpcConfig, speed: f64, exact: bool) -> (f64, u64) 
     (sum / n as f64, mpc.failures())
 }
 
-/// Measured: 0.07 m (crab angle 19°).
+/// Measured: 0.03 m (crab angle 19°).
 #[test]
 fn exact_disturbance_removes_the_cross_track_offset() {
     let config = MpcConfig::default();
@@ -42,7 +42,7 @@ fn exact_disturbance_removes_the_cross_track_offset() {
     assert!(error < 1.0, "steady cross-track error with the exact d: {error:.3} m");
 }
 
-/// Measured: 6.5 m (the nominal model does not know why the vehicle drifts).
+/// Measured: 7.0 m (the nominal model does not know why the vehicle drifts).
 #[test]
 fn without_the_disturbance_an_offset_remains() {
     let (error, _) = steady_cross_track(MpcConfig::default(), 0.5, false);
@@ -51,7 +51,7 @@ fn without_the_disturbance_an_offset_remains() {
 }
 
 /// 1.5 m/s across the path (crab angle 43°), exact d̂, the same current estimate for the
-/// guidance in both runs. Measured: current-aware 0.2 m; lumped (Eq. 11) 8.1 m.
+/// guidance in both runs. Measured: current-aware 0.10 m; lumped (Eq. 11) 1.15 m, 1 failed cycle.
 #[test]
 fn the_current_aware_prediction_holds_the_line_where_the_lumped_one_does_not() {
     let lumped = MpcConfig { prediction: Prediction::LumpedDisturbance, ..MpcConfig::default() };

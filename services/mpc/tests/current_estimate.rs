@@ -45,8 +45,7 @@ fn rms_error(response: Option<ObserverResponse>) -> f64 {
     (sum / n as f64).sqrt()
 }
 
-/// Measured: with the observer's response 0.19 m/s (peaks of 0.45 m/s while the vehicle spirals
-/// open loop), without 3.3 m/s.
+/// Measured: with the observer's response 0.11 m/s, without 0.65 m/s.
 #[test]
 fn filtering_the_model_through_the_observers_lag_tracks_the_current_while_weaving() {
     let leso = ObserverResponse { gains: [4.5, 6.75, 3.375], lowpass: Some(0.2) };

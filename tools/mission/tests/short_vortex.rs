@@ -30,10 +30,10 @@ fn fly(controller: ControllerKind) -> (f64, f64) {
     (m.rmse_m, last_depth)
 }
 
-/// The observers hold the path's 50 m depth and a third of the observer-less MPC's cross-track
-/// error (its still-water model does not know the vehicle's drift). Measured when the
-/// observer-less MPC took the velocity through the water, RMSE: mpc 2.41 m, fteso-mpc 0.78 m,
-/// leso-mpc 0.76 m (all at 50.0 m depth after 300 s). The three fly at once,
+/// The observers hold the path's 50 m depth and less cross-track error than the observer-less
+/// MPC (its still-water model does not know the vehicle's drift). Measured with the Kalman
+/// current estimator, RMSE: mpc 2.41 m, fteso-mpc 1.55 m, leso-mpc 1.58 m (all at 50 m depth
+/// after 300 s; with the earlier rate-limited estimator 0.78 and 0.76 m). The three fly at once,
 /// one thread each: this test is alone in its binary and would otherwise leave a core idle.
 #[test]
 fn the_first_300_s_of_the_vortex_mission() {

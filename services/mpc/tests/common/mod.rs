@@ -36,12 +36,13 @@ pub fn plant_on_line() -> Plant {
 
 /// Runs the MPC on the plant in a current for `seconds` along a straight path north through the
 /// origin at `DEPTH`, with the crate's guidance at `SPEED`. When `exact`, d̂ is the plant's true
-/// disturbance and V̂_c the current estimator's (no observer lag) from it; otherwise both are
-/// zero. Calls `each` with every output, the plant after its step and the cross-track error.
+/// disturbance and V̂_c the current estimator's from it (no observer lag, σ_d = 0.1 m/s²: a
+/// 30th of a real observer's error); otherwise both are zero. Calls `each` with every output, the plant after its step and the cross-track error.
 pub fn closed_loop(mpc: &mut Mpc, current: &ConstantCurrent, exact: bool, seconds: f64, mut each: impl FnMut(&MpcOutput, &Plant, f64)) {
     let nominal = nominal();
     let mut plant = plant_on_line();
-    let mut estimator = CurrentEstimator::new(nominal.clone(), CurrentEstimation::default(), plant.config().ts);
+    let exact_d = CurrentEstimation { d_noise: 0.1, ..CurrentEstimation::default() };
+    let mut estimator = CurrentEstimator::new(nominal.clone(), exact_d, plant.config().ts);
     let path = Path::from_east_north(&[(0.0, 0.0), (0.0, 1e5)], DEPTH).expect("a valid path");
     let mut guidance = Guidance::new(path, SPEED, &Remus100Params::default());
     let mut reference = vec![RefPoint::default(); mpc.config().n_p];
