@@ -51,7 +51,7 @@ fn without_the_disturbance_an_offset_remains() {
 }
 
 /// 1.5 m/s across the path (crab angle 43°), exact d̂, the same current estimate for the
-/// guidance in both runs. Measured: current-aware 0.10 m; lumped (Eq. 11) 1.15 m, 1 failed cycle.
+/// guidance in both runs. Measured: current-aware 0.10 m; lumped (Eq. 11) 2.57 m, 1 failed cycle.
 #[test]
 fn the_current_aware_prediction_holds_the_line_where_the_lumped_one_does_not() {
     let lumped = MpcConfig { prediction: Prediction::LumpedDisturbance, ..MpcConfig::default() };
