@@ -53,6 +53,7 @@ pub struct Mpc {
     plan_commands: Vec<Actuators>,
     has_plan: bool,
     failures: u64,
+    cold_starts: u64,
 }
 
 impl Mpc {
@@ -79,6 +80,7 @@ impl Mpc {
             plan_commands: vec![Actuators::default(); config.n_c],
             has_plan: false,
             failures: 0,
+            cold_starts: 0,
             qp_data,
             config,
         })
@@ -101,9 +103,18 @@ impl Mpc {
         self.failures
     }
 
-    /// One control cycle. Never fails: on a failed QP, a non-finite prediction or an invalid
-    /// input (reference not n_p long, non-finite state, disturbance or current) the command is the
-    /// shifted previous plan's, the status `Failed`, and [`Mpc::failures`] counts it.
+    /// Cycles whose QP from the shifted plan could not be solved and that started again from
+    /// holding the actuators standing (a [`Mpc::failures`] only if that failed too).
+    pub fn cold_starts(&self) -> u64 {
+        self.cold_starts
+    }
+
+    /// One control cycle. Never fails. A QP that cannot be solved from the shifted previous plan
+    /// (its far end can predict a loop through θ = 90°, where the Euler angles are singular and
+    /// the Jacobian reaches 1e8) is tried once more from holding the actuators standing, counted
+    /// by [`Mpc::cold_starts`]. If that fails too, or on a non-finite prediction or an invalid
+    /// input (reference not n_p long, non-finite state, disturbance or current), the command is
+    /// the shifted previous plan's, the status `Failed`, and [`Mpc::failures`] counts it.
     pub fn solve(&mut self, input: &MpcInput) -> MpcOutput {
         let started = Instant::now();
         let mut times = PhaseTimes::default();
@@ -135,7 +146,17 @@ impl Mpc {
                 step: &mut self.step,
                 jac: &mut self.jac,
             };
-            iterate(&mut parts, &problem, &mut times)
+            match iterate(&mut parts, &problem, &mut times) {
+                // From the shifted plan the QP could not be solved: once more from holding the
+                // actuators standing (all moves zero), whose prediction is the benign one.
+                (Outcome::Failed, done) => {
+                    self.cold_starts += 1;
+                    parts.current.z.fill(0.0);
+                    let (outcome, more) = iterate(&mut parts, &problem, &mut times);
+                    (outcome, done + more)
+                }
+                usable => usable,
+            }
         } else {
             (Outcome::Failed, 0)
         };

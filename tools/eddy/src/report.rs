@@ -27,6 +27,9 @@ pub struct MissionLog {
     pub phases: Vec<PhaseTimes>,
     pub metrics: MetricsSummary,
     pub mpc_failures: u64,
+    /// MPC cycles restarted from holding the actuators after a failed QP; known in one process
+    /// only (a stack's samples do not carry it).
+    pub mpc_cold_starts: Option<u64>,
     /// The path's waypoints as (East, North) and its depth, for the figures.
     pub waypoints_en: Vec<[f64; 2]>,
     pub depth: f64,
@@ -53,6 +56,10 @@ pub struct MetricsFile {
     pub solve_ms: SolveStats,
     pub sqp_iterations_mean: f64,
     pub mpc_failures: u64,
+    /// Cycles whose QP from the shifted plan failed and that started again from holding the
+    /// actuators (in one process; absent for a stack run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mpc_cold_starts: Option<u64>,
     /// Cycles whose MPC stopped at its time budget (status TimeBudget: the plan so far was
     /// sent); always 0 without a budget (lockstep, `eddy mission`).
     pub mpc_budget_cycles: u64,
@@ -96,6 +103,7 @@ impl MissionLog {
             },
             sqp_iterations_mean: self.rows.iter().map(|r| f64::from(r.sqp_iterations)).sum::<f64>() / n,
             mpc_failures: self.mpc_failures,
+            mpc_cold_starts: self.mpc_cold_starts,
             mpc_budget_cycles: self.rows.iter().filter(|r| r.mpc_status == MpcStatus::TimeBudget as u32).count() as u64,
         }
     }
@@ -114,6 +122,7 @@ impl MissionLog {
             phases: Vec::new(),
             metrics: run.metrics.clone(),
             mpc_failures: run.mpc_failures,
+            mpc_cold_starts: None,
             waypoints_en: scenario.waypoints_en.clone(),
             depth: scenario.depth_m,
         };

@@ -186,6 +186,11 @@ impl Mission {
         self.controller.failures()
     }
 
+    /// MPC cycles restarted from holding the actuators ([`eddy_mpc::Mpc::cold_starts`]).
+    pub fn mpc_cold_starts(&self) -> u64 {
+        self.controller.cold_starts()
+    }
+
     pub fn metrics(&self) -> MetricsSummary {
         self.sim.metrics()
     }

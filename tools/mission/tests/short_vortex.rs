@@ -1,6 +1,6 @@
 //! The first 300 s of the paper's vortex mission with every controller, in this process: the
 //! vehicle dives to the path and follows it, nothing goes non-finite, the actuators stay in
-//! their ranges, the MPC fails at most one cycle, and each observer beats the observer-less MPC.
+//! their ranges, the MPC does not fail, and each observer beats the observer-less MPC.
 
 use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
 use eddy_simulator::ActuatorLimits;
@@ -26,10 +26,10 @@ fn fly(controller: ControllerKind) -> (f64, f64) {
     }
     let m = mission.metrics();
     println!("{controller}: RMSE {:.2} m, max |e_y| {:.2} m, depth {last_depth:.1} m", m.rmse_m, m.max_cross_track_m);
-    // A failed cycle (the QP unsolvable: the shifted plan's far end predicts a loop, the Euler
-    // angles' singularity at θ = 90° makes the Jacobian ~1e8) flies the shifted previous plan;
-    // measured: leso-mpc 1 at 113.1 s, the others none.
-    assert!(mission.mpc_failures() <= 1, "{controller}: {} failed MPC cycles", mission.mpc_failures());
+    // leso-mpc's QP from the shifted plan fails once (113.1 s: the plan's far end predicts a
+    // loop through θ = 90°); the cold start from holding the actuators solves it.
+    println!("{controller}: {} cold starts", mission.mpc_cold_starts());
+    assert_eq!(mission.mpc_failures(), 0, "{controller}: failed MPC cycles");
     (m.rmse_m, last_depth)
 }
 

@@ -109,7 +109,7 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
     );
     for (table, (scenario, paper)) in (3..).zip(PAPER) {
         let _ = writeln!(md, "## Table {table}: {scenario}\n");
-        let _ = writeln!(md, "| Controller | completed | time (s) | RMSE (m) | paper | IAE (m·s) | paper | E_steer (rad²·s) | Total energy (J) | paper | Improvement vs. MPC (%) | paper | failed MPC cycles |");
+        let _ = writeln!(md, "| Controller | completed | time (s) | RMSE (m) | paper | IAE (m·s) | paper | E_steer (rad²·s) | Total energy (J) | paper | Improvement vs. MPC (%) | paper | failed / cold-started MPC cycles |");
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         let row_of = |c: ControllerKind| metrics.iter().find(|m| m.scenario == scenario && m.controller == c.name());
         let mpc_energy = row_of(ControllerKind::Mpc).map(|m| m.metrics.e_total_j);
@@ -119,7 +119,7 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
             let theirs = (controller != ControllerKind::Mpc).then(|| format!("{:.2}", 100.0 * (1.0 - p.2 / paper[2].2)));
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.1} | {:.2} | {:.2} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.1e} | {} | {} | {} |",
+                "| {} | {} | {:.1} | {:.2} | {:.2} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.1e} | {} | {} | {} / {} |",
                 controller.name().to_uppercase(),
                 if m.completed { "yes" } else { "**no**" },
                 m.mission_time_s,
@@ -133,6 +133,7 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
                 ours.unwrap_or_else(|| "-".into()),
                 theirs.unwrap_or_else(|| "-".into()),
                 m.mpc_failures,
+                m.mpc_cold_starts.unwrap_or(0),
             );
         }
         findings(&mut md, |c| row_of(c).map(|m| m.metrics.rmse_m));

@@ -110,6 +110,7 @@ pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result
         phases: timing,
         metrics: mission.metrics(),
         mpc_failures: mission.mpc_failures(),
+        mpc_cold_starts: Some(mission.mpc_cold_starts()),
         waypoints_en,
         depth,
     })
@@ -150,7 +151,7 @@ fn print_summary(log: &MissionLog, dir: &std::path::Path, wall_s: f64) {
     let m = log.metrics_file();
     println!(
         "{} / {}: {} after {:.1} s ({} steps); cross-track RMSE {:.2} m, max {:.2} m, IAE {:.0} m·s; \
-         depth RMSE {:.2} m; E_total {:.3e} J (η_prop {}, k_s {}); MPC {:.2} ms median, {:.2} ms max, {} failures; \
+         depth RMSE {:.2} m; E_total {:.3e} J (η_prop {}, k_s {}); MPC {:.2} ms median, {:.2} ms max, {} failures, {} cold starts; \
          wall time {:.1} s; results in {}",
         m.scenario,
         m.controller,
@@ -167,6 +168,7 @@ fn print_summary(log: &MissionLog, dir: &std::path::Path, wall_s: f64) {
         m.solve_ms.p50,
         m.solve_ms.max,
         m.mpc_failures,
+        m.mpc_cold_starts.unwrap_or(0),
         wall_s,
         dir.display()
     );

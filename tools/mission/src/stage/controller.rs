@@ -74,6 +74,10 @@ impl ControllerStage {
         self.mpc.failures()
     }
 
+    pub fn cold_starts(&self) -> u64 {
+        self.mpc.cold_starts()
+    }
+
     /// The command for measurement `m` with the estimate `e` of the same cycle: x̂ = [η_meas, ν]
     /// with ν from `velocity`, d̂ for the current estimate V̂_c, the prediction and the weights
     /// (Eqs. 13–14), and V̂_c for the guidance's crab angle and the prediction.
