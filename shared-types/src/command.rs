@@ -42,7 +42,7 @@ impl TryFrom<u32> for MpcStatus {
 /// The actuator command of cycle `k`, with solver diagnostics.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v2::Command")]
+#[type_name("eddy::v3::Command")]
 pub struct Command {
     pub header: Header,
     /// Commanded thrust (N), stern plane delta_s (rad), rudder delta_r (rad).
@@ -71,6 +71,9 @@ impl Command {
     /// No valid estimate was available: the MPC used the measured state and
     /// `d_hat = 0`.
     pub const FALLBACK_NO_OBSERVER: u32 = 1 << 0;
+    /// The MPC's QP from its shifted previous plan could not be solved and the cycle started
+    /// again from holding the actuators (a cold start).
+    pub const COLD_START: u32 = 1 << 1;
 
     /// The solver outcome.
     pub fn mpc_status(&self) -> Result<MpcStatus, SampleError> {
@@ -86,7 +89,7 @@ impl Sample for Command {
     fn validate(&self) -> Result<(), SampleError> {
         self.header.validate()?;
         self.mpc_status()?;
-        check_flags("flags", self.flags, Self::FALLBACK_NO_OBSERVER)?;
+        check_flags("flags", self.flags, Self::FALLBACK_NO_OBSERVER | Self::COLD_START)?;
         check_values("u_c", &self.u_c, &ACTUATOR_BOUNDS)?;
         check_values("q_v", &self.q_v, &[WEIGHT; 6])?;
         check_values("r_weight", &self.r_weight, &[WEIGHT; 3])?;
@@ -206,5 +209,7 @@ mod tests {
             c.validate(),
             Err(SampleError::UnknownFlags { .. })
         ));
+        let defined = Command::FALLBACK_NO_OBSERVER | Command::COLD_START;
+        assert_eq!(Command { flags: defined, ..good() }.validate(), Ok(()));
     }
 }

@@ -43,7 +43,7 @@ impl TryFrom<u32> for ObserverKind {
 /// without a transient.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v2::Estimate")]
+#[type_name("eddy::v3::Estimate")]
 pub struct Estimate {
     pub header: Header,
     /// [`ObserverKind`] as `u32`.

@@ -103,6 +103,9 @@ pub struct MpcOutput {
     pub status: MpcStatus,
     /// QP steps taken.
     pub sqp_iterations: u32,
+    /// The QP from the shifted plan could not be solved; this cycle started again from holding
+    /// the actuators ([`Mpc::cold_starts`]).
+    pub cold_start: bool,
     /// Q_v's diagonal this cycle, Eq. (13).
     pub q_v: [f64; 6],
     /// R's diagonal this cycle (thrust, δ_s, δ_r), Eq. (14).

@@ -127,6 +127,7 @@ impl Mpc {
             && input.d_hat.iter().all(|v| v.is_finite())
             && input.current.iter().all(|v| v.is_finite())
             && input.actuators.is_finite();
+        let cold_starts = self.cold_starts;
         let (outcome, iterations) = if valid {
             self.predictor.set_disturbance(&input.d_hat, &input.current, &input.x_hat, &input.actuators);
             let mut tracking = [0.0; N_ERR];
@@ -171,7 +172,8 @@ impl Mpc {
         };
         self.store_plan(&u0);
         let command = self.config.limits.clamp(self.plan_commands[0], input.actuators);
-        MpcOutput { command, status, sqp_iterations: iterations, q_v, r_weight, cost: self.current.cost, times }
+        let cold_start = self.cold_starts > cold_starts;
+        MpcOutput { command, status, sqp_iterations: iterations, cold_start, q_v, r_weight, cost: self.current.cost, times }
     }
 
     fn start_from_shifted_plan(&mut self, u0: &[f64; 3]) {

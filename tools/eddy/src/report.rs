@@ -27,9 +27,8 @@ pub struct MissionLog {
     pub phases: Vec<PhaseTimes>,
     pub metrics: MetricsSummary,
     pub mpc_failures: u64,
-    /// MPC cycles restarted from holding the actuators after a failed QP; known in one process
-    /// only (a stack's samples do not carry it).
-    pub mpc_cold_starts: Option<u64>,
+    /// MPC cycles started again from holding the actuators after a failed QP.
+    pub mpc_cold_starts: u64,
     /// The path's waypoints as (East, North) and its depth, for the figures.
     pub waypoints_en: Vec<[f64; 2]>,
     pub depth: f64,
@@ -57,9 +56,8 @@ pub struct MetricsFile {
     pub sqp_iterations_mean: f64,
     pub mpc_failures: u64,
     /// Cycles whose QP from the shifted plan failed and that started again from holding the
-    /// actuators (in one process; absent for a stack run).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub mpc_cold_starts: Option<u64>,
+    /// actuators (a cold start; counted in [`MetricsFile::mpc_failures`] only if that failed too).
+    pub mpc_cold_starts: u64,
     /// Cycles whose MPC stopped at its time budget (status TimeBudget: the plan so far was
     /// sent); always 0 without a budget (lockstep, `eddy mission`).
     pub mpc_budget_cycles: u64,
@@ -75,6 +73,7 @@ pub struct RunFile {
     pub missed_deadlines: u64,
     pub fallback_cycles: u64,
     pub mpc_failures: u64,
+    pub mpc_cold_starts: u64,
     pub metrics: MetricsSummary,
 }
 
@@ -122,7 +121,7 @@ impl MissionLog {
             phases: Vec::new(),
             metrics: run.metrics.clone(),
             mpc_failures: run.mpc_failures,
-            mpc_cold_starts: None,
+            mpc_cold_starts: run.mpc_cold_starts,
             waypoints_en: scenario.waypoints_en.clone(),
             depth: scenario.depth_m,
         };

@@ -33,6 +33,8 @@ pub struct RunSummary {
     pub stale_commands: u64,
     /// Cycles the MPC reported as failed (it then sent its shifted previous plan).
     pub mpc_failures: u64,
+    /// Cycles the MPC started again from holding the actuators ([`Command::COLD_START`]).
+    pub mpc_cold_starts: u64,
     pub metrics: MetricsSummary,
 }
 
@@ -87,6 +89,7 @@ impl Recorder {
                 writeln!(self.timing, "{},{},{}", c.header.seq, c.solve_ns as f64 / 1e3, cycle_us).map_err(io)?;
                 self.counts.fallback_cycles += u64::from(c.flags & Command::FALLBACK_NO_OBSERVER != 0);
                 self.counts.mpc_failures += u64::from(c.status == MpcStatus::Failed as u32);
+                self.counts.mpc_cold_starts += u64::from(c.flags & Command::COLD_START != 0);
             }
             None => self.counts.missed_deadlines += u64::from(self.mode == ClockMode::Realtime),
         }

@@ -133,7 +133,7 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
                 ours.unwrap_or_else(|| "-".into()),
                 theirs.unwrap_or_else(|| "-".into()),
                 m.mpc_failures,
-                m.mpc_cold_starts.unwrap_or(0),
+                m.mpc_cold_starts,
             );
         }
         findings(&mut md, |c| row_of(c).map(|m| m.metrics.rmse_m));

@@ -110,7 +110,7 @@ pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result
         phases: timing,
         metrics: mission.metrics(),
         mpc_failures: mission.mpc_failures(),
-        mpc_cold_starts: Some(mission.mpc_cold_starts()),
+        mpc_cold_starts: mission.mpc_cold_starts(),
         waypoints_en,
         depth,
     })
@@ -168,7 +168,7 @@ fn print_summary(log: &MissionLog, dir: &std::path::Path, wall_s: f64) {
         m.solve_ms.p50,
         m.solve_ms.max,
         m.mpc_failures,
-        m.mpc_cold_starts.unwrap_or(0),
+        m.mpc_cold_starts,
         wall_s,
         dir.display()
     );

@@ -212,7 +212,7 @@ fn summary(plan: &Plan, outcome: &Outcome, log: &MissionLog, file: &RunFile, sta
     format!(
         "run {} ({} / {}, {}) {how} after {} cycles (t = {:.1} s): cross-track RMSE {:.2} m, \
          E_total {:.3e} J; {} missed deadlines, {} failsafe, {} fallback cycles, {} MPC failures, \
-         {} cut by the MPC's time budget; {} restarts; wall time {:.1} s; results in {}",
+         {} MPC cold starts, {} cut by the MPC's time budget; {} restarts; wall time {:.1} s; results in {}",
         plan.run,
         m.scenario,
         m.controller,
@@ -225,6 +225,7 @@ fn summary(plan: &Plan, outcome: &Outcome, log: &MissionLog, file: &RunFile, sta
         file.failsafe_cycles,
         file.fallback_cycles,
         m.mpc_failures,
+        m.mpc_cold_starts,
         m.mpc_budget_cycles,
         outcome.restarts,
         started.elapsed().as_secs_f64(),

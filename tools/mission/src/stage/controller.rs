@@ -102,7 +102,7 @@ impl ControllerStage {
             header: Header { seq: m.header.seq, sim_time_s: m.header.sim_time_s, stamps: m.header.stamps, generation: e.header.generation, ..Header::default() },
             u_c: output.command.to_array(),
             status: status_code(output.status),
-            flags: 0,
+            flags: if output.cold_start { Command::COLD_START } else { 0 },
             sqp_iterations: output.sqp_iterations,
             reserved: 0,
             solve_ns: (t.simulate + t.linearise + t.condense + t.qp).as_nanos() as u64,
