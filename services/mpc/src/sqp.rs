@@ -149,8 +149,9 @@ impl Mpc {
             };
             match iterate(&mut parts, &problem, &mut times) {
                 // From the shifted plan the QP could not be solved: once more from holding the
-                // actuators standing (all moves zero), whose prediction is the benign one.
-                (Outcome::Failed, done) => {
+                // actuators standing (all moves zero), whose prediction is the benign one, if
+                // the cycle's time budget allows.
+                (Outcome::Failed, done) if !parts.over_budget() => {
                     self.cold_starts += 1;
                     parts.current.z.fill(0.0);
                     let (outcome, more) = iterate(&mut parts, &problem, &mut times);
