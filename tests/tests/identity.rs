@@ -1,6 +1,7 @@
 //! In lockstep, `eddy up` flies exactly what `eddy mission` flies in one process:
 //! timeseries.csv byte for byte, metrics.json equal in every field but the solve times; with
-//! blocking waits and with spinning ones (`wait = "spin"`, LESO-MPC's case).
+//! blocking waits and with spinning ones (`wait = "spin"`, LESO-MPC's case), and through an
+//! MPC cycle that had to start again from holding the actuators (a cold start).
 
 use std::fs;
 use std::path::Path;
@@ -10,11 +11,14 @@ use eddy_tests::{eddy, Run};
 use serde_json::Value;
 
 const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "200"];
+/// 200 s of the vortex: LESO-MPC's QP from the shifted plan fails once, at 113.1 s.
+const COLD_START: [&str; 4] = ["--scenario", "vortex", "--duration", "200"];
 
 /// The launch file of a stack whose services spin.
 const SPINNING: &str = "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
 
-fn assert_identical(controller: &str, spin: bool) {
+/// Flies `mission` in both ways; returns the stack's metrics.json (without solve times).
+fn assert_identical(controller: &str, spin: bool, mission_args: [&str; 4]) -> Value {
     let run = Run::new();
     let launch = run.dir.join("launch.toml");
     fs::write(&launch, if spin { SPINNING } else { "" }).expect("writing the launch file");
@@ -24,18 +28,20 @@ fn assert_identical(controller: &str, spin: bool) {
     let mut in_process = Reaped(Command::new(eddy())
         .args(["mission", "--quiet", "--controller", controller, "--out"])
         .arg(&mission)
-        .args(MISSION)
+        .args(mission_args)
         .spawn()
         .expect("running eddy mission"));
-    let status = run.up(&["--mode", "lockstep", "--controller", controller]).arg("--launch").arg(&launch).args(MISSION).status().expect("running eddy up");
+    let status = run.up(&["--mode", "lockstep", "--controller", controller]).arg("--launch").arg(&launch).args(mission_args).status().expect("running eddy up");
     assert!(status.success(), "eddy up: {status}");
     let status = in_process.0.wait().expect("waiting for eddy mission");
     assert!(status.success(), "eddy mission: {status}");
     let (ours, theirs) = (read(&run.out().join("timeseries.csv")), read(&mission.join("timeseries.csv")));
     assert!(ours.lines().count() > 1000, "{controller}: only {} lines", ours.lines().count());
     assert!(ours == theirs, "{controller}: timeseries.csv differs from eddy mission's");
-    assert_eq!(metrics(&run.out()), metrics(&mission), "{controller}: metrics.json differs");
+    let stack = metrics(&run.out());
+    assert_eq!(stack, metrics(&mission), "{controller}: metrics.json differs");
     assert!(run.files().is_empty(), "{controller}: left behind {:?}", run.files());
+    stack
 }
 
 /// A child that is killed and reaped when dropped, also when the test fails first.
@@ -61,15 +67,22 @@ fn metrics(dir: &Path) -> Value {
 
 #[test]
 fn fteso_mpc_flies_as_eddy_mission() {
-    assert_identical("fteso-mpc", false);
+    assert_identical("fteso-mpc", false, MISSION);
 }
 
 #[test]
 fn leso_mpc_flies_as_eddy_mission_with_spinning_waits() {
-    assert_identical("leso-mpc", true);
+    assert_identical("leso-mpc", true, MISSION);
 }
 
 #[test]
 fn mpc_flies_as_eddy_mission() {
-    assert_identical("mpc", false);
+    assert_identical("mpc", false, MISSION);
+}
+
+#[test]
+fn a_cold_started_cycle_is_flown_and_counted_as_in_eddy_mission() {
+    let metrics = assert_identical("leso-mpc", false, COLD_START);
+    assert_eq!(metrics["mpc_cold_starts"], 1, "{metrics}");
+    assert_eq!(metrics["mpc_failures"], 0, "{metrics}");
 }
