@@ -33,10 +33,10 @@
 //! direction that is not seen (at rest, J = 0) goes on at its rate, and its P grows back toward
 //! the prior, never beyond it.
 //!
-//! Measured (full missions, RMSE current30 / current120 / vortex): FTESO-MPC 2.28 / 2.97 / 0.78 m,
-//! LESO-MPC 1.57 / 1.45 / 0.52 m; with V alone (q_V = 0.02) 2.80 / 4.69 / 1.71 and 1.91 / 1.85 /
-//! 1.47 m; with the earlier least-squares fit rate-limited to 0.05 m/s² (40 s to reach 2 m/s)
-//! 4.78 / 7.92 / 1.88 and 3.74 / 6.45 / 0.98 m.
+//! Measured at 21b40dd (full missions, RMSE current30 / current120 / vortex): FTESO-MPC 2.28 /
+//! 2.97 / 0.78 m, LESO-MPC 1.57 / 1.45 / 0.52 m; with V alone (q_V = 0.02) 2.80 / 4.69 / 1.71
+//! and 1.91 / 1.85 / 1.47 m; with the earlier least-squares fit rate-limited to 0.05 m/s² (40 s
+//! to reach 2 m/s) 4.78 / 7.92 / 1.88 and 3.74 / 6.45 / 0.98 m.
 //!
 //! Pure and allocation-free: 4 × 4 solves per update.
 
