@@ -138,7 +138,12 @@ impl CurrentEstimator {
 
     /// The last estimate, earth frame [V_N, V_E, 0] (m/s).
     pub fn estimate(&self) -> Vector3<f64> {
-        Vector3::new(self.state[0], self.state[1], 0.0)
+        self.velocity().push(0.0)
+    }
+
+    /// [V_N, V_E] of the state.
+    fn velocity(&self) -> Vector2<f64> {
+        self.state.fixed_rows::<2>(0).into_owned()
     }
 
     /// The estimated rate of change of the current along the track, [V̇_N, V̇_E, 0] (m/s²).
@@ -168,8 +173,9 @@ impl CurrentEstimator {
         let (c, jac) = (seen.column(0).into_owned(), Matrix3x2::from_columns(&[seen.column(1), seen.column(2)]));
         let target = Vector3::new(d_hat[0], d_hat[1], d_hat[2]) - c;
         if let Some((s, p)) = self.kalman_step(&jac, &target) {
-            let v = clamp_norm(Vector2::new(s[0], s[1]), self.config.max_speed);
-            self.state = Vector4::new(v[0], v[1], s[2], s[3]);
+            self.state = s;
+            let v = clamp_norm(self.velocity(), self.config.max_speed);
+            self.state.fixed_rows_mut::<2>(0).copy_from(&v);
             self.covariance = p;
         }
         self.estimate()
@@ -207,7 +213,7 @@ impl CurrentEstimator {
             let a = self.model.eta_ddot(x, act, &Vector3::new(v[0], v[1], 0.0)) - base;
             Vector3::new(a[0], a[1], a[2])
         };
-        let estimate = Vector2::new(self.state[0], self.state[1]);
+        let estimate = self.velocity();
         let y = at(&estimate);
         let column = |k: usize| (at(&(estimate + Vector2::ith(k, FD_STEP))) - y) / FD_STEP;
         let jac = Matrix3x2::from_columns(&[column(0), column(1)]);

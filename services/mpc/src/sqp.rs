@@ -127,7 +127,7 @@ impl Mpc {
             && input.d_hat.iter().all(|v| v.is_finite())
             && input.current.iter().all(|v| v.is_finite())
             && input.actuators.is_finite();
-        let cold_starts = self.cold_starts;
+        let mut cold_start = false;
         let (outcome, iterations) = if valid {
             self.predictor.set_disturbance(&input.d_hat, &input.current, &input.x_hat, &input.actuators);
             let mut tracking = [0.0; N_ERR];
@@ -152,7 +152,7 @@ impl Mpc {
                 // actuators standing (all moves zero), whose prediction is the benign one, if
                 // the cycle's time budget allows.
                 (Outcome::Failed, done) if !parts.over_budget() => {
-                    self.cold_starts += 1;
+                    cold_start = true;
                     parts.current.z.fill(0.0);
                     let (outcome, more) = iterate(&mut parts, &problem, &mut times);
                     (outcome, done + more)
@@ -173,7 +173,7 @@ impl Mpc {
         };
         self.store_plan(&u0);
         let command = self.config.limits.clamp(self.plan_commands[0], input.actuators);
-        let cold_start = self.cold_starts > cold_starts;
+        self.cold_starts += u64::from(cold_start);
         MpcOutput { command, status, sqp_iterations: iterations, cold_start, q_v, r_weight, cost: self.current.cost, times }
     }
 
