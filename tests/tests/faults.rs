@@ -16,7 +16,7 @@ use std::process::Output;
 use std::sync::Mutex;
 use std::time::Duration;
 
-use eddy_mission::TelemetryRow;
+use eddy_stack::TelemetryRow;
 use eddy_tests::{signal, Run};
 use serde_json::Value;
 

@@ -66,22 +66,22 @@ fn metrics(dir: &Path) -> Value {
 }
 
 #[test]
-fn fteso_mpc_flies_as_eddy_mission() {
+fn fteso_mpc_flies_as_eddy_stack() {
     assert_identical("fteso-mpc", false, MISSION);
 }
 
 #[test]
-fn leso_mpc_flies_as_eddy_mission_with_spinning_waits() {
+fn leso_mpc_flies_as_eddy_stack_with_spinning_waits() {
     assert_identical("leso-mpc", true, MISSION);
 }
 
 #[test]
-fn mpc_flies_as_eddy_mission() {
+fn mpc_flies_as_eddy_stack() {
     assert_identical("mpc", false, MISSION);
 }
 
 #[test]
-fn a_cold_started_cycle_is_flown_and_counted_as_in_eddy_mission() {
+fn a_cold_started_cycle_is_flown_and_counted_as_in_eddy_stack() {
     let metrics = assert_identical("leso-mpc", false, COLD_START);
     assert_eq!(metrics["mpc_cold_starts"], 1, "{metrics}");
     assert_eq!(metrics["mpc_failures"], 0, "{metrics}");

@@ -4,7 +4,7 @@
 use std::fs;
 use std::time::Duration;
 
-use eddy_mission::TelemetryRow;
+use eddy_stack::TelemetryRow;
 use eddy_tests::{alive, child_pids, paced_launch, sigkill_stack, signal, wait_gone, Run};
 
 /// A lockstep run paced to at least 2 ms per cycle by its MPC: 200 s take more than 8 s.

@@ -17,7 +17,7 @@ use std::process::{Command, Output, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use eddy_mission::TelemetryRow;
+use eddy_stack::TelemetryRow;
 use eddy_tests::{alive, eddy, Run};
 use serde_json::Value;
 
@@ -52,7 +52,7 @@ fn ordinary_steps(rows: &[TelemetryRow], swaps: &[usize]) -> [f64; 6] {
 }
 
 #[test]
-fn a_lockstep_swap_flies_as_eddy_mission() {
+fn a_lockstep_swap_flies_as_eddy_stack() {
     let run = Run::new();
     let mission = run.dir.join("mission");
     let args = ["--duration", "40", "--swap-at", "10:leso", "--swap-at", "25:fteso"];

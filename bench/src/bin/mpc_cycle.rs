@@ -22,7 +22,7 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use eddy_mpc::{Jacobian, PhaseTimes, SqpMode};
 use serde::Serialize;
 

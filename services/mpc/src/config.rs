@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use eddy_simulator::ActuatorLimits;
+use eddy_model::ActuatorLimits;
 use thiserror::Error;
 
 use crate::current::{CurrentEstimation, ObserverResponse};

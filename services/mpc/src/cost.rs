@@ -5,8 +5,8 @@
 //! the attitude errors wrapped to (−π, π] and ν_r the velocity through the water the prediction
 //! assumes.
 
-use eddy_simulator::kinematics::{rotation, Attitude};
-use eddy_simulator::State;
+use eddy_model::kinematics::{rotation, Attitude};
+use eddy_model::State;
 use nalgebra::Vector3;
 
 use crate::config::SoftLimits;

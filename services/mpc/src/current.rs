@@ -42,7 +42,7 @@
 
 mod lag;
 
-use eddy_simulator::{Actuators, Remus100, State};
+use eddy_model::{Actuators, Remus100, State};
 use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3x4, Matrix4, Vector2, Vector3, Vector4, Vector6};
 
 pub use lag::ObserverResponse;
@@ -229,7 +229,8 @@ fn clamp_norm(v: Vector2<f64>, max: f64) -> Vector2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig, Remus100Params};
+    use eddy_model::Remus100Params;
+use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
@@ -244,7 +245,7 @@ mod tests {
         let mut eta = Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, psi);
         eta[4] = 0.02;
         let v_c = current.velocity(&Vector3::zeros(), 0.0);
-        let nu_c = eddy_simulator::kinematics::rotation(0.0, 0.02, psi).transpose() * v_c;
+        let nu_c = eddy_model::kinematics::rotation(0.0, 0.02, psi).transpose() * v_c;
         let nu = Vector6::new(water + nu_c[0], sway + nu_c[1], nu_c[2], 0.0, 0.0, 0.01);
         let act = Actuators::new(1.62 * water * water, 0.03, -0.02);
         Plant::new(Remus100Params::default(), PlantConfig::default(), State { eta, nu }).with_actuators(act)
@@ -312,7 +313,7 @@ mod tests {
         assert!(seen.max() < 0.3 * config.initial_sigma, "σ after 10 s seen: {seen:?}");
         let eta = plant.state().eta;
         let drifting = |v: &Vector3<f64>| {
-            let nu_c = eddy_simulator::kinematics::rotation(eta[3], eta[4], eta[5]).transpose() * v;
+            let nu_c = eddy_model::kinematics::rotation(eta[3], eta[4], eta[5]).transpose() * v;
             State { eta, nu: Vector6::new(nu_c[0], nu_c[1], nu_c[2], 0.0, 0.0, 0.0) }
         };
         for k in 0..1200 {

@@ -2,7 +2,7 @@
 //! linearisation of its tracking errors with respect to the moves (analytic sensitivities or
 //! finite differences).
 
-use eddy_simulator::{Actuators, State};
+use eddy_model::{Actuators, State};
 
 use crate::config::{Jacobian, MpcConfig, SoftLimits};
 use crate::cost::{merit, tracking_error_jacobian, tracking_errors, wrap_angle, Origin, Weights, ANGLES, N_ERR};
@@ -225,7 +225,7 @@ pub(crate) fn in_parallel<T: Send>(items: impl IntoIterator<Item = T>, work: imp
 
 #[cfg(test)]
 mod tests {
-    use eddy_simulator::{Remus100, Remus100Params};
+    use eddy_model::{Remus100, Remus100Params};
     use nalgebra::{Vector3, Vector6};
 
     use super::*;

@@ -6,7 +6,7 @@
 //!
 //! Ocean-current-adaptive prediction (default, [`Prediction::CurrentEstimate`]): [`current`]
 //! recovers the water velocity V̂_c that explains d̂, the prediction runs the nominal model in
-//! that current plus the part of d̂ it leaves unexplained, and [`guidance`] crabs against it.
+//! that current plus the part of d̂ it leaves unexplained, and the guidance (`eddy_guidance`) crabs against it.
 //! [`Prediction::LumpedDisturbance`] is Eq. (11) as printed.
 //!
 //! Decision variables: N_c moves of the actuator commands [thrust, δ_s, δ_r]; the input is held
@@ -21,7 +21,6 @@ mod condense;
 mod config;
 mod cost;
 pub mod current;
-pub mod guidance;
 mod horizon;
 mod plan;
 mod prediction;
@@ -31,25 +30,15 @@ mod weights;
 
 use std::time::Duration;
 
-use eddy_simulator::{Actuators, State};
+use eddy_model::{Actuators, State};
 use nalgebra::{Vector3, Vector6};
+
+pub use eddy_guidance::RefPoint;
 
 pub use config::{DisturbanceFrame, Jacobian, MpcConfig, MpcConfigError, Prediction, SoftLimits, SqpMode};
 pub use current::{CurrentEstimation, CurrentEstimator, ObserverResponse};
 pub use sqp::Mpc;
 pub use weights::{body_disturbance, q_v, r_weight, AdaptiveWeights, R_DOF};
-
-/// The reference at one prediction step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RefPoint {
-    /// η_ref = [x, y, z, φ, θ, ψ] (NED m, rad).
-    pub eta_ref: Vector6<f64>,
-    /// ν_ref = [u, v, w, p, q, r] (body frame, m/s, rad/s).
-    pub nu_ref: Vector6<f64>,
-    /// Heading of the path at this point (rad): the horizontal position error is expressed in
-    /// the path axes, e_along along it and e_cross (cross-track) to its starboard side.
-    pub path_angle: f64,
-}
 
 /// One cycle's input.
 #[derive(Clone, Copy, Debug)]

@@ -2,7 +2,7 @@
 //! range (thrust / thrust_max, fins / fin_max), so z_{3j+a} = Δu_{j,a} / range_a. Move j's
 //! command is u_j = u(k−1) + Σ_{l≤j} Δu_l, u(k−1) being the actuators standing now.
 
-use eddy_simulator::Actuators;
+use eddy_model::Actuators;
 
 use crate::config::MpcConfig;
 

@@ -10,8 +10,8 @@
 //! Positions are simulated relative to the vehicle's position now, which keeps the finite
 //! differences of the linearisation free of the round-off of kilometre-sized coordinates.
 
-use eddy_simulator::kinematics::nu_from_eta_dot;
-use eddy_simulator::{ActuatorLimits, ActuatorRamp, Actuators, Remus100, State};
+use eddy_model::kinematics::nu_from_eta_dot;
+use eddy_model::{ActuatorLimits, ActuatorRamp, Actuators, Remus100, State};
 use nalgebra::{Matrix6, Vector3, Vector6};
 
 use crate::config::{DisturbanceFrame, MpcConfig, Prediction};
@@ -202,7 +202,8 @@ fn rk4_combine(x: &State, k: &[State; 4], h: f64) -> State {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig, Remus100Params};
+    use eddy_model::Remus100Params;
+use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
 
     /// Largest position error over the horizon of `config` against the same prediction with
     /// 50 sub-steps, for a vehicle heading north and drifting east with a `drift` m/s

@@ -6,7 +6,7 @@
 
 use std::time::{Duration, Instant};
 
-use eddy_simulator::{Actuators, Remus100};
+use eddy_model::{Actuators, Remus100};
 
 use crate::condense::{Iterate, QpData};
 use crate::config::{MpcConfig, MpcConfigError};

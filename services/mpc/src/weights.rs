@@ -10,7 +10,7 @@
 //!   actuator's range, see `plan`). Entry k uses d̂ of the DOF the actuator mainly drives:
 //!   DOF 1 (surge) for the thrust, DOF 5 (pitch) for δ_s, DOF 6 (yaw) for δ_r.
 
-use eddy_simulator::kinematics::rotation;
+use eddy_model::kinematics::rotation;
 use nalgebra::{Vector3, Vector6};
 
 /// The DOF (0-based) whose disturbance sets R's entry for each actuator: surge, pitch, yaw.

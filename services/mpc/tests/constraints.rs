@@ -4,7 +4,7 @@
 mod common;
 
 use eddy_mpc::{Mpc, MpcConfig, MpcInput, MpcStatus, RefPoint, SqpMode};
-use eddy_simulator::{Actuators, State};
+use eddy_model::{Actuators, State};
 use nalgebra::{Vector3, Vector6};
 
 /// A small deterministic generator (xorshift64*), uniform in [lo, hi).

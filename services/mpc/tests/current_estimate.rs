@@ -5,8 +5,9 @@
 
 use eddy_mpc::{CurrentEstimation, CurrentEstimator, ObserverResponse};
 use eddy_observer::{NominalModel, Observer, ObserverConfig, ObserverInput, ObserverKind};
-use eddy_simulator::kinematics::rotation;
-use eddy_simulator::{Actuators, ConstantCurrent, CurrentField, Plant, PlantConfig, Remus100Params, State};
+use eddy_model::kinematics::rotation;
+use eddy_model::{Actuators, Remus100Params, State};
+use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
 use nalgebra::{Vector3, Vector6};
 
 const SECONDS: f64 = 60.0;

@@ -18,8 +18,8 @@
 //! of a fresh observer in a 1 m/s cross current (d_roll ≈ 49 rad/s²) lost lock and its z2
 //! ran away. z1's angles are published on the branch of the latest measurement.
 
-use eddy_simulator::kinematics::{jacobian, nu_from_eta_dot};
-use eddy_simulator::Actuators;
+use eddy_model::kinematics::{jacobian, nu_from_eta_dot};
+use eddy_model::Actuators;
 use nalgebra::Vector6;
 use std::f64::consts::{PI, TAU};
 

@@ -2,8 +2,8 @@
 //! and still water. Everything the true vehicle does beyond it is the lumped disturbance d of
 //! Eq. (7) that the observers estimate.
 
-use eddy_simulator::kinematics::nu_from_eta_dot;
-use eddy_simulator::{Actuators, Remus100, Remus100Params, State};
+use eddy_model::kinematics::nu_from_eta_dot;
+use eddy_model::{Actuators, Remus100, Remus100Params, State};
 use nalgebra::{Vector3, Vector6};
 
 /// The observer's model of the vehicle: f(x1, x2) and B(x1) of Eqs. (5)–(6), no current.

@@ -6,7 +6,7 @@ use common::*;
 use eddy_observer::{
     EsoState, Exponents, ModelVelocity, NominalModel, Observer, ObserverConfig, ObserverKind,
 };
-use eddy_simulator::kinematics::jacobian;
+use eddy_model::kinematics::jacobian;
 use eddy_simulator::{NoCurrent, SensorNoise};
 use nalgebra::{Vector3, Vector6};
 

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use eddy_ipc::{RunName, Transport, WaitMode, Waiter};
-use eddy_mission::{ControllerKind, MissionConfig, Scenario};
+use eddy_stack::{ControllerKind, MissionConfig, Scenario};
 
 pub use exit::Fault;
 

@@ -3,10 +3,10 @@
 
 use nalgebra::Vector6;
 
-use crate::actuators::{ActuatorLimits, ActuatorRamp, Actuators};
+use eddy_model::actuators::{ActuatorLimits, ActuatorRamp, Actuators};
 use crate::current::CurrentField;
-use crate::dynamics::{Remus100, State};
-use crate::params::Remus100Params;
+use eddy_model::dynamics::{Remus100, State};
+use eddy_model::params::Remus100Params;
 
 /// How the plant is integrated.
 #[derive(Clone, Debug, PartialEq)]

@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::dynamics::State;
+use eddy_model::dynamics::State;
 
 /// Standard deviations of the measurement noise per component (SI units, rad for angles).
 #[derive(Clone, Debug, Default, PartialEq)]

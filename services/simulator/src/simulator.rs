@@ -3,10 +3,10 @@
 
 use nalgebra::{Vector3, Vector6};
 
-use crate::actuators::Actuators;
+use eddy_model::actuators::Actuators;
 use crate::current::CurrentField;
-use crate::dynamics::{Remus100, State};
-use crate::kinematics::rotation;
+use eddy_model::dynamics::{Remus100, State};
+use eddy_model::kinematics::rotation;
 use crate::plant::Plant;
 use crate::sensor::Sensor;
 
@@ -89,7 +89,7 @@ impl Simulator {
 mod tests {
     use super::*;
     use crate::current::ConstantCurrent;
-    use crate::params::Remus100Params;
+    use eddy_model::params::Remus100Params;
     use crate::plant::PlantConfig;
     use crate::sensor::SensorNoise;
 

@@ -1,9 +1,8 @@
 //! Physics invariants of the REMUS 100 plant that every user of the model relies on.
 
-use eddy_simulator::kinematics::{eta_dot, rotation};
-use eddy_simulator::{
-    Actuators, ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Remus100Params, State,
-};
+use eddy_model::kinematics::{eta_dot, rotation};
+use eddy_model::{Actuators, Remus100Params, State};
+use eddy_simulator::{ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig};
 use nalgebra::{Vector3, Vector6};
 
 fn neutral() -> Remus100Params {

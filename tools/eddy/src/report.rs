@@ -7,7 +7,7 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{bail, Context};
-use eddy_mission::{telemetry, MetricsSummary, Scenario, TelemetryRow};
+use eddy_stack::{telemetry, MetricsSummary, Scenario, TelemetryRow};
 use eddy_mpc::{MpcStatus, PhaseTimes};
 use serde::{Deserialize, Serialize};
 

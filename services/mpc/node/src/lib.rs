@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 use eddy_ipc::{StackSettings, Wakeable};
 use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement, Sample};
-use eddy_simulator::kinematics::eta_dot;
+use eddy_model::kinematics::eta_dot;
 use nalgebra::Vector6;
 
 /// Run the MPC service.

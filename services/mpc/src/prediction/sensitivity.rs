@@ -5,8 +5,8 @@
 //! Only the columns of the moves that have started are propagated: before move j's first step
 //! its columns are zero.
 
-use eddy_simulator::kinematics::{nu_from_eta_dot, Attitude};
-use eddy_simulator::{ActuatorRamp, Actuators, DerivativeJacobian, RampSlopes, State};
+use eddy_model::kinematics::{nu_from_eta_dot, Attitude};
+use eddy_model::{ActuatorRamp, Actuators, DerivativeJacobian, RampSlopes, State};
 use nalgebra::{SVector, Vector3};
 
 use super::{add_scaled, rk4_combine, DisturbanceFrame, Predictor, Trajectory, RK4_NODES};
@@ -140,7 +140,7 @@ impl Predictor {
 
 #[cfg(test)]
 mod tests {
-    use eddy_simulator::{Remus100, Remus100Params};
+    use eddy_model::{Remus100, Remus100Params};
     use nalgebra::{Vector3, Vector6};
 
     use super::*;

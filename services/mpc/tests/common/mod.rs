@@ -1,11 +1,10 @@
 //! Helpers shared by the MPC's integration tests.
 #![allow(dead_code)] // each test binary uses a part of these helpers
 
-use eddy_mpc::guidance::{Guidance, Path};
+use eddy_guidance::{Guidance, Path};
 use eddy_mpc::{CurrentEstimation, CurrentEstimator, Mpc, MpcConfig, MpcInput, MpcOutput, RefPoint};
-use eddy_simulator::{
-    ActuatorRamp, Actuators, ConstantCurrent, Plant, PlantConfig, Remus100, Remus100Params, State,
-};
+use eddy_model::{ActuatorRamp, Actuators, Remus100, Remus100Params, State};
+use eddy_simulator::{ConstantCurrent, Plant, PlantConfig};
 use nalgebra::{Vector2, Vector6};
 
 pub const SPEED: f64 = 1.5;

@@ -12,9 +12,9 @@ mod resume;
 use std::collections::VecDeque;
 
 use eddy_ipc::{Outbox, StackSettings};
-use eddy_mission::stage::ObserverStage;
-use eddy_mission::swap::shadow_fault;
-use eddy_mission::MissionConfig;
+use eddy_stack::stage::ObserverStage;
+use eddy_stack::swap::shadow_fault;
+use eddy_stack::MissionConfig;
 use eddy_observer::ObserverKind;
 use eddy_runtime::{exit, Fault, NodeArgs, Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Estimate, Measurement, Sample};

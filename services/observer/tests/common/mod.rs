@@ -5,11 +5,9 @@
 use eddy_observer::{
     NominalModel, Observer, ObserverConfig, ObserverInput, ObserverKind, ObserverOutput,
 };
-use eddy_simulator::kinematics::{eta_dot, nu_from_eta_dot, rotation};
-use eddy_simulator::{
-    Actuators, ConstantCurrent, CurrentField, Plant, PlantConfig, Remus100Params, Sensor,
-    SensorNoise, State,
-};
+use eddy_model::kinematics::{eta_dot, nu_from_eta_dot, rotation};
+use eddy_model::{Actuators, Remus100Params, State};
+use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig, Sensor, SensorNoise};
 use nalgebra::{Vector3, Vector6};
 
 pub const TS: f64 = 0.05;

@@ -5,8 +5,8 @@ use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use eddy_mission::telemetry::{self, TelemetryRow};
-use eddy_mission::MetricsSummary;
+use eddy_stack::telemetry::{self, TelemetryRow};
+use eddy_stack::MetricsSummary;
 use eddy_runtime::{ClockMode, Fault};
 use eddy_shared_types::{Command, MpcStatus, Sample};
 use serde::Serialize;

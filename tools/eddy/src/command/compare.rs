@@ -2,8 +2,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use eddy_mission::swap::SwapPlan;
-use eddy_mission::{ControllerKind, MissionConfig, Scenario};
+use eddy_stack::swap::SwapPlan;
+use eddy_stack::{ControllerKind, MissionConfig, Scenario};
 use indicatif::MultiProgress;
 
 use crate::command::mission::{fly, progress_bar};

@@ -2,10 +2,8 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::ensure;
-use eddy_simulator::{
-    ActuatorLimits, Actuators, ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig,
-    Remus100Params, State, Vortex,
-};
+use eddy_model::{ActuatorLimits, Actuators, Remus100Params, State};
+use eddy_simulator::{ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Vortex};
 use serde_json::json;
 
 use crate::exit::{self, Failure};

@@ -1,8 +1,8 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use eddy_mission::swap::{SwapAt, SwapEvent, SwapPlan, DEFAULT_SHADOW_CYCLES};
-use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
+use eddy_stack::swap::{SwapAt, SwapEvent, SwapPlan, DEFAULT_SHADOW_CYCLES};
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::exit::{self, Failure};

@@ -1,7 +1,7 @@
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context};
-use eddy_mission::swap::ObserverKind;
+use eddy_stack::swap::ObserverKind;
 
 use crate::exit::{self, Failure};
 use crate::supervisor::control::{self, Request, Status};

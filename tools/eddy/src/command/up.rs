@@ -3,8 +3,8 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{anyhow, Context};
 use eddy_ipc::RunName;
-use eddy_mission::swap::{SwapAt, SwapPlan};
-use eddy_mission::{ControllerKind, MissionConfig};
+use eddy_stack::swap::{SwapAt, SwapPlan};
+use eddy_stack::{ControllerKind, MissionConfig};
 use eddy_runtime::ClockMode;
 
 use crate::command::mission::load_scenario;
@@ -129,7 +129,7 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
 /// rows and writes a `run.json` that says the run was ended by the failure, with the counts
 /// read off the rows (no metrics: the simulator computes those). Returns the rows kept.
 fn salvage(plan: &Plan, outcome: &Outcome, why: &str) -> anyhow::Result<usize> {
-    use eddy_mission::TelemetryRow;
+    use eddy_stack::TelemetryRow;
     let mut rows = Vec::new();
     for name in ["timeseries.csv", "timing.csv"] {
         let path = plan.out.join(name);

@@ -14,7 +14,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use eddy_ipc::Transport;
-use eddy_mission::swap::ObserverKind;
+use eddy_stack::swap::ObserverKind;
 use eddy_runtime::exit as node_exit;
 use eddy_shared_types::{Estimate, Measurement};
 

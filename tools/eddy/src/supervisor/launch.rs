@@ -5,8 +5,8 @@
 
 use std::fmt::Display;
 
-use eddy_mission::swap::{SwapPlan, MAX_SHADOW_CYCLES};
-use eddy_mission::{ControllerKind, Scenario};
+use eddy_stack::swap::{SwapPlan, MAX_SHADOW_CYCLES};
+use eddy_stack::{ControllerKind, Scenario};
 use eddy_ipc::WaitMode;
 use eddy_runtime::ClockMode;
 use serde::{Deserialize, Deserializer};
@@ -234,8 +234,9 @@ mod tests {
     }
 
     #[test]
-    fn the_readme_shows_the_built_in_file() {
-        assert!(include_str!("../../../../README.md").contains(DEFAULT), "update the README's launch file section");
+    fn the_readme_points_to_the_built_in_file() {
+        let readme = include_str!("../../../../README.md");
+        assert!(readme.contains("tools/eddy/launch/default.toml"), "the README's launch file section names the file");
     }
 
     #[test]

@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use eddy_ipc::{remove_run_files, Inbox, RunName, StackServices, StackSettings, Transport};
-use eddy_mission::swap::SwapPlan;
-use eddy_mission::MissionConfig;
+use eddy_stack::swap::SwapPlan;
+use eddy_stack::MissionConfig;
 use eddy_runtime::ClockMode;
 use eddy_shared_types::{Estimate, Measurement};
 use serde_json::{json, Value};

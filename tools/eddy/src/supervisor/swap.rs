@@ -9,7 +9,7 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use eddy_mission::swap::ObserverKind;
+use eddy_stack::swap::ObserverKind;
 use eddy_runtime::ClockMode;
 use eddy_shared_types::{Estimate, Measurement};
 use serde::{Deserialize, Serialize};

@@ -1,10 +1,10 @@
 //! The controller stage: Measurement + Estimate → Command (guidance and the adaptive MPC).
 
-use eddy_mpc::guidance::{Guidance, PathPosition};
+use eddy_guidance::{Guidance, PathPosition};
 use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
 use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
-use eddy_simulator::kinematics::nu_from_eta_dot;
-use eddy_simulator::{Actuators, State};
+use eddy_model::kinematics::nu_from_eta_dot;
+use eddy_model::{Actuators, State};
 use nalgebra::{Vector2, Vector3, Vector6};
 
 use crate::controller::ControllerKind;

@@ -2,7 +2,7 @@
 
 use eddy_observer::{EsoState, NominalModel, Observer, ObserverConfig, ObserverError, ObserverInput, ObserverKind};
 use eddy_shared_types::{self as st, Estimate, Header, Measurement};
-use eddy_simulator::Actuators;
+use eddy_model::Actuators;
 use nalgebra::Vector6;
 
 /// An observer of one generation with the last estimate it published.

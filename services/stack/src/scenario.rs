@@ -310,7 +310,7 @@ mod tests {
             for k in 0..length.ceil() as usize {
                 let p = from + (to - from) * ((k as f64 + 0.5) / length.ceil());
                 let v = field.velocity(&nalgebra::Vector3::new(p[0], p[1], s.depth_m), 0.0);
-                let ground = eddy_mpc::guidance::crab(course, speed, &nalgebra::Vector2::new(v[0], v[1])).ground_speed;
+                let ground = eddy_guidance::crab(course, speed, &nalgebra::Vector2::new(v[0], v[1])).ground_speed;
                 time += length / length.ceil() / ground;
             }
         }

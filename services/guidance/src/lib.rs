@@ -7,10 +7,20 @@
 //! miss a waypoint when a cross current pushes the vehicle off the path. The mission is complete
 //! when the vehicle passes the last waypoint that way.
 
-use eddy_simulator::Remus100Params;
+use eddy_model::Remus100Params;
 use nalgebra::{Vector2, Vector3, Vector6};
 
-use crate::RefPoint;
+/// The reference at one prediction step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RefPoint {
+    /// η_ref = [x, y, z, φ, θ, ψ] (NED m, rad).
+    pub eta_ref: Vector6<f64>,
+    /// ν_ref = [u, v, w, p, q, r] (body frame, m/s, rad/s).
+    pub nu_ref: Vector6<f64>,
+    /// Heading of the path at this point (rad): the horizontal position error is expressed in
+    /// the path axes, e_along along it and e_cross (cross-track) to its starboard side.
+    pub path_angle: f64,
+}
 
 /// A horizontal path through waypoints at a constant depth.
 #[derive(Clone, Debug, PartialEq)]

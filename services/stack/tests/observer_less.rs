@@ -3,8 +3,8 @@
 //! flies; fed the ground velocity, the model reads the drift as the vehicle's own speed and the
 //! MPC barely propels.
 
-use eddy_mission::stage::controller::VelocitySource;
-use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
+use eddy_stack::stage::controller::VelocitySource;
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 
 const SECONDS: f64 = 300.0;
 

@@ -2,13 +2,11 @@
 //! simulator, once per control period, through the same stage functions and samples as the
 //! service processes.
 
-use eddy_mpc::guidance::{Guidance, GuidanceError, Path};
+use eddy_guidance::{Guidance, GuidanceError, Path};
 use eddy_mpc::{CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
 use eddy_observer::{NominalModel, ObserverConfig};
-use eddy_simulator::{
-    ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Remus100, Remus100Params, Sensor,
-    SensorNoise, Simulator, State, Vortex,
-};
+use eddy_model::{Remus100, Remus100Params, State};
+use eddy_simulator::{ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex};
 use nalgebra::Vector6;
 
 use crate::controller::ControllerKind;

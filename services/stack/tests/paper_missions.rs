@@ -2,10 +2,10 @@
 //! the lumped prediction of Eq. (11), one setting apart, in this process. Ignored: a few minutes.
 //!
 //! ```sh
-//! cargo test --release -p eddy-mission --test paper_missions -- --ignored --nocapture
+//! cargo test --release -p eddy-stack --test paper_missions -- --ignored --nocapture
 //! ```
 
-use eddy_mission::{ControllerKind, Mission, MissionConfig, Scenario};
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use eddy_mpc::Prediction;
 
 /// One mission's outcome.

@@ -1,9 +1,10 @@
 //! The simulator stage: the plant publishes a Measurement, applies the Command of the same cycle,
 //! and records the period (truth beside the estimate) for `timeseries.csv` and the metrics.
 
-use eddy_mpc::guidance::Guidance;
+use eddy_guidance::Guidance;
 use eddy_shared_types::{Command, Header, Measurement};
-use eddy_simulator::{Actuators, Simulator, Truth};
+use eddy_model::Actuators;
+use eddy_simulator::{Simulator, Truth};
 use nalgebra::Vector2;
 
 use crate::metrics::{MetricSample, Metrics, MetricsSummary};
