@@ -51,7 +51,13 @@ pub trait Link {
 /// The link of `role` in `topology` on `run`: for sockets, the directory `dir` holds one
 /// listening socket per role.
 pub fn open(kind: Kind, role: Role, topology: Topology, run: &RunName, dir: &Path) -> anyhow::Result<Box<dyn Link>> {
-    fn typed<In: Payload, Out: Payload>(kind: Kind, role: Role, topology: Topology, run: &RunName, dir: &Path) -> anyhow::Result<Box<dyn Link>> {
+    fn typed<In: Payload, Out: Payload>(
+        kind: Kind,
+        role: Role,
+        topology: Topology,
+        run: &RunName,
+        dir: &Path,
+    ) -> anyhow::Result<Box<dyn Link>> {
         Ok(match kind {
             Kind::Iceoryx2 => Box::new(IpcLink::<In, Out>::new(run)?),
             Kind::Uds => Box::new(UdsLink::<In, Out>::new(dir, role, topology.next(role))?),
@@ -127,7 +133,9 @@ impl<In: Payload, Out: Payload> UdsLink<In, Out> {
         let tx = loop {
             match UnixStream::connect(socket(dir, next)) {
                 Ok(stream) => break stream,
-                Err(e) if start.elapsed() > CONNECT_PATIENCE => return Err(e).context(format!("connecting to {next:?}")),
+                Err(e) if start.elapsed() > CONNECT_PATIENCE => {
+                    return Err(e).context(format!("connecting to {next:?}"))
+                }
                 Err(_) => std::thread::sleep(Duration::from_millis(2)),
             }
         };

@@ -72,7 +72,9 @@ fn lap(link: &mut dyn Link, seq: u64) -> anyhow::Result<Option<Header>> {
 /// (or nothing came for [`CHILD_PATIENCE`]: the simulator is gone).
 pub fn pass_on(link: &mut dyn Link, role: Role) -> anyhow::Result<()> {
     loop {
-        let Some(mut header) = link.receive(CHILD_PATIENCE)? else { bail!("{role:?}: no sample for {CHILD_PATIENCE:?}") };
+        let Some(mut header) = link.receive(CHILD_PATIENCE)? else {
+            bail!("{role:?}: no sample for {CHILD_PATIENCE:?}")
+        };
         role.stamp(&mut header);
         link.send(&header)?;
         if header.seq == STOP {

@@ -2,9 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::validate::{
-    check_flags, check_values, SampleError, ACTUATOR_BOUNDS, DISTURBANCE, WEIGHT,
-};
+use crate::validate::{check_flags, check_values, SampleError, ACTUATOR_BOUNDS, DISTURBANCE, WEIGHT};
 use crate::{header_accessors, Header, Sample};
 
 /// Outcome of the MPC solve; stored in [`Command::status`].
@@ -31,10 +29,7 @@ impl TryFrom<u32> for MpcStatus {
             1 => Ok(Self::IterationLimit),
             2 => Ok(Self::TimeBudget),
             3 => Ok(Self::Failed),
-            _ => Err(SampleError::UnknownVariant {
-                enum_name: "MpcStatus",
-                value,
-            }),
+            _ => Err(SampleError::UnknownVariant { enum_name: "MpcStatus", value }),
         }
     }
 }
@@ -107,11 +102,7 @@ mod tests {
 
     fn good() -> Command {
         Command {
-            header: Header {
-                seq: 3,
-                sim_time_s: 0.3,
-                ..Header::default()
-            },
+            header: Header { seq: 3, sim_time_s: 0.3, ..Header::default() },
             u_c: [120.0, -0.2, 0.3],
             status: MpcStatus::IterationLimit as u32,
             flags: Command::FALLBACK_NO_OBSERVER,
@@ -150,9 +141,7 @@ mod tests {
         assert_rejects_bad_values(
             good(),
             &[
-                ("sim_time_s", |c| {
-                    core::slice::from_mut(&mut c.header.sim_time_s)
-                }),
+                ("sim_time_s", |c| core::slice::from_mut(&mut c.header.sim_time_s)),
                 ("u_c", |c| &mut c.u_c),
                 ("q_v", |c| &mut c.q_v),
                 ("r_weight", |c| &mut c.r_weight),
@@ -165,14 +154,7 @@ mod tests {
     fn negative_weight_is_rejected() {
         let mut c = good();
         c.r_weight[1] = -0.1;
-        assert!(matches!(
-            c.validate(),
-            Err(SampleError::OutOfRange {
-                field: "r_weight",
-                index: 1,
-                ..
-            })
-        ));
+        assert!(matches!(c.validate(), Err(SampleError::OutOfRange { field: "r_weight", index: 1, .. })));
     }
 
     #[test]
@@ -186,29 +168,14 @@ mod tests {
         for status in [Converged, IterationLimit, TimeBudget, Failed] {
             assert_eq!(MpcStatus::try_from(status as u32), Ok(status));
         }
-        let c = Command {
-            status: 4,
-            ..good()
-        };
-        assert_eq!(
-            c.validate(),
-            Err(SampleError::UnknownVariant {
-                enum_name: "MpcStatus",
-                value: 4
-            })
-        );
+        let c = Command { status: 4, ..good() };
+        assert_eq!(c.validate(), Err(SampleError::UnknownVariant { enum_name: "MpcStatus", value: 4 }));
     }
 
     #[test]
     fn undefined_flags_are_rejected() {
-        let c = Command {
-            flags: 1 << 3,
-            ..good()
-        };
-        assert!(matches!(
-            c.validate(),
-            Err(SampleError::UnknownFlags { .. })
-        ));
+        let c = Command { flags: 1 << 3, ..good() };
+        assert!(matches!(c.validate(), Err(SampleError::UnknownFlags { .. })));
         let defined = Command::FALLBACK_NO_OBSERVER | Command::COLD_START;
         assert_eq!(Command { flags: defined, ..good() }.validate(), Ok(()));
     }

@@ -60,11 +60,7 @@ mod tests {
 
     fn good() -> Cycle {
         Cycle {
-            header: Header {
-                seq: 3,
-                sim_time_s: 0.15,
-                ..Header::default()
-            },
+            header: Header { seq: 3, sim_time_s: 0.15, ..Header::default() },
             flags: Cycle::FAILSAFE | Cycle::MISSED | Cycle::REALTIME,
             reserved: 0,
         }
@@ -86,12 +82,7 @@ mod tests {
 
     #[test]
     fn every_value_is_checked() {
-        assert_rejects_bad_values(
-            good(),
-            &[("sim_time_s", |c| {
-                core::slice::from_mut(&mut c.header.sim_time_s)
-            })],
-        );
+        assert_rejects_bad_values(good(), &[("sim_time_s", |c| core::slice::from_mut(&mut c.header.sim_time_s))]);
     }
 
     #[test]
@@ -101,19 +92,10 @@ mod tests {
 
     #[test]
     fn flags_are_tested_and_undefined_ones_rejected() {
-        let c = Cycle {
-            flags: Cycle::REALTIME,
-            ..good()
-        };
+        let c = Cycle { flags: Cycle::REALTIME, ..good() };
         assert!(c.has(Cycle::REALTIME) && !c.has(Cycle::MISSED));
         assert!(!c.has(Cycle::FAILSAFE | Cycle::REALTIME));
-        let c = Cycle {
-            flags: 1 << 3,
-            ..good()
-        };
-        assert!(matches!(
-            c.validate(),
-            Err(SampleError::UnknownFlags { .. })
-        ));
+        let c = Cycle { flags: 1 << 3, ..good() };
+        assert!(matches!(c.validate(), Err(SampleError::UnknownFlags { .. })));
     }
 }

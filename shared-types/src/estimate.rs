@@ -2,9 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::validate::{
-    check_flags, check_values, SampleError, DISTURBANCE, EARTH_VELOCITY, POSE_BOUNDS,
-};
+use crate::validate::{check_flags, check_values, SampleError, DISTURBANCE, EARTH_VELOCITY, POSE_BOUNDS};
 use crate::{header_accessors, Header, Sample};
 
 /// Which observer produced an [`Estimate`]; stored in [`Estimate::kind`].
@@ -27,10 +25,7 @@ impl TryFrom<u32> for ObserverKind {
             0 => Ok(Self::None),
             1 => Ok(Self::Leso),
             2 => Ok(Self::Fteso),
-            _ => Err(SampleError::UnknownVariant {
-                enum_name: "ObserverKind",
-                value,
-            }),
+            _ => Err(SampleError::UnknownVariant { enum_name: "ObserverKind", value }),
         }
     }
 }
@@ -93,7 +88,14 @@ impl Estimate {
     /// validation's 100.
     pub fn malformed(&self) -> bool {
         let mut probe = *self;
-        for v in probe.z1.iter_mut().chain(&mut probe.z2).chain(&mut probe.z3).chain(&mut probe.d_hat).chain(&mut probe.d_hat_filter) {
+        for v in probe
+            .z1
+            .iter_mut()
+            .chain(&mut probe.z2)
+            .chain(&mut probe.z3)
+            .chain(&mut probe.d_hat)
+            .chain(&mut probe.d_hat_filter)
+        {
             if v.is_finite() {
                 *v = 0.0;
             }
@@ -153,12 +155,7 @@ mod tests {
 
     fn good() -> Estimate {
         Estimate {
-            header: Header {
-                seq: 3,
-                sim_time_s: 0.3,
-                generation: 2,
-                ..Header::default()
-            },
+            header: Header { seq: 3, sim_time_s: 0.3, generation: 2, ..Header::default() },
             kind: ObserverKind::Fteso as u32,
             flags: 0,
             z1: [10.0, -5.0, 30.0, 0.05, -0.1, 7.0],
@@ -195,9 +192,7 @@ mod tests {
         assert_rejects_bad_values(
             good(),
             &[
-                ("sim_time_s", |e| {
-                    core::slice::from_mut(&mut e.header.sim_time_s)
-                }),
+                ("sim_time_s", |e| core::slice::from_mut(&mut e.header.sim_time_s)),
                 ("z1", |e| &mut e.z1),
                 ("z2", |e| &mut e.z2),
                 ("z3", |e| &mut e.z3),
@@ -218,21 +213,12 @@ mod tests {
             assert_eq!(ObserverKind::try_from(kind as u32), Ok(kind));
         }
         let e = Estimate { kind: 3, ..good() };
-        assert_eq!(
-            e.validate(),
-            Err(SampleError::UnknownVariant {
-                enum_name: "ObserverKind",
-                value: 3
-            })
-        );
+        assert_eq!(e.validate(), Err(SampleError::UnknownVariant { enum_name: "ObserverKind", value: 3 }));
     }
 
     #[test]
     fn undefined_flags_are_rejected() {
         let e = Estimate { flags: 1 << 3, ..good() };
-        assert!(matches!(
-            e.validate(),
-            Err(SampleError::UnknownFlags { .. })
-        ));
+        assert!(matches!(e.validate(), Err(SampleError::UnknownFlags { .. })));
     }
 }

@@ -56,13 +56,7 @@ pub struct Header {
 impl Default for Header {
     /// Cycle 0 at time 0, no stamps, generation 0, current layout version.
     fn default() -> Self {
-        Self {
-            seq: 0,
-            sim_time_s: 0.0,
-            stamps: StageStamps::default(),
-            generation: 0,
-            layout_version: LAYOUT_VERSION,
-        }
+        Self { seq: 0, sim_time_s: 0.0, stamps: StageStamps::default(), generation: 0, layout_version: LAYOUT_VERSION }
     }
 }
 
@@ -70,10 +64,7 @@ impl Header {
     /// Checks the layout version and the simulated time.
     pub fn validate(&self) -> Result<(), SampleError> {
         if self.layout_version != LAYOUT_VERSION {
-            return Err(SampleError::LayoutVersion {
-                found: self.layout_version,
-                expected: LAYOUT_VERSION,
-            });
+            return Err(SampleError::LayoutVersion { found: self.layout_version, expected: LAYOUT_VERSION });
         }
         check_values("sim_time_s", &[self.sim_time_s], &[SIM_TIME_S])
     }
@@ -86,10 +77,7 @@ impl Header {
 /// stored in [`StageStamps`] and compared across processes. It never goes
 /// backwards and is never 0 in practice (it counts from boot).
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: `ts` is a valid, writable timespec for the duration of the call.
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     assert_eq!(rc, 0, "clock_gettime(CLOCK_MONOTONIC) failed");
@@ -134,10 +122,7 @@ mod tests {
     #[test]
     fn bad_sim_time_is_rejected() {
         for t in [f64::NAN, f64::INFINITY, -1.0] {
-            let header = Header {
-                sim_time_s: t,
-                ..Header::default()
-            };
+            let header = Header { sim_time_s: t, ..Header::default() };
             assert!(header.validate().is_err(), "sim_time_s = {t} accepted");
         }
     }

@@ -92,12 +92,7 @@ mod tests {
         let prefix = format!("eddy::v{LAYOUT_VERSION}::");
         assert_eq!(
             names.map(|n| n.strip_prefix(&prefix)),
-            [
-                Some("Measurement"),
-                Some("Estimate"),
-                Some("Command"),
-                Some("Cycle")
-            ]
+            [Some("Measurement"), Some("Estimate"), Some("Command"), Some("Cycle")]
         );
     }
 
@@ -115,12 +110,7 @@ mod tests {
     #[test]
     fn service_suffixes_are_distinct() {
         assert_eq!(
-            [
-                Measurement::SERVICE,
-                Estimate::SERVICE,
-                Command::SERVICE,
-                Cycle::SERVICE
-            ],
+            [Measurement::SERVICE, Estimate::SERVICE, Command::SERVICE, Cycle::SERVICE],
             ["measurement", "estimate", "command", "cycle"]
         );
     }

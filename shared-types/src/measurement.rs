@@ -2,9 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::validate::{
-    check_flags, check_values, SampleError, ACTUATOR_BOUNDS, BODY_VELOCITY_BOUNDS, POSE_BOUNDS,
-};
+use crate::validate::{check_flags, check_values, SampleError, ACTUATOR_BOUNDS, BODY_VELOCITY_BOUNDS, POSE_BOUNDS};
 use crate::{header_accessors, Header, Sample};
 
 /// The vehicle state measured by the simulator at cycle `k`.
@@ -62,11 +60,7 @@ mod tests {
 
     fn good() -> Measurement {
         Measurement {
-            header: Header {
-                seq: 3,
-                sim_time_s: 0.3,
-                ..Header::default()
-            },
+            header: Header { seq: 3, sim_time_s: 0.3, ..Header::default() },
             eta: [10.0, -5.0, 30.0, 0.05, -0.1, 7.0],
             nu: [1.5, 0.1, -0.05, 0.01, 0.02, -0.03],
             nu_r: [1.4, -0.3, -0.05, 0.01, 0.02, -0.03],
@@ -99,9 +93,7 @@ mod tests {
         assert_rejects_bad_values(
             good(),
             &[
-                ("sim_time_s", |m| {
-                    core::slice::from_mut(&mut m.header.sim_time_s)
-                }),
+                ("sim_time_s", |m| core::slice::from_mut(&mut m.header.sim_time_s)),
                 ("eta", |m| &mut m.eta),
                 ("nu", |m| &mut m.nu),
                 ("nu_r", |m| &mut m.nu_r),
@@ -152,13 +144,7 @@ mod tests {
 
     #[test]
     fn undefined_flags_are_rejected() {
-        let m = Measurement {
-            flags: 1 << 7,
-            ..good()
-        };
-        assert!(matches!(
-            m.validate(),
-            Err(SampleError::UnknownFlags { .. })
-        ));
+        let m = Measurement { flags: 1 << 7, ..good() };
+        assert!(matches!(m.validate(), Err(SampleError::UnknownFlags { .. })));
     }
 }

@@ -18,9 +18,7 @@ pub fn assert_rejects_bad_values<S: Sample + Copy>(good: S, fields: &[Field<S>])
                 access(&mut sample)[index] = bad;
                 let named = match sample.validate() {
                     Err(SampleError::NonFinite { field, index: i })
-                    | Err(SampleError::OutOfRange {
-                        field, index: i, ..
-                    }) => (field, i),
+                    | Err(SampleError::OutOfRange { field, index: i, .. }) => (field, i),
                     other => panic!("{name}[{index}] = {bad} gave {other:?}"),
                 };
                 assert_eq!(named, (name, index), "{bad} blamed on the wrong value");
@@ -34,12 +32,6 @@ pub fn assert_rejects_foreign_version<S: Sample + Copy>(good: S) {
     for found in [0, LAYOUT_VERSION + 1] {
         let mut sample = good;
         sample.header_mut().layout_version = found;
-        assert_eq!(
-            sample.validate(),
-            Err(SampleError::LayoutVersion {
-                found,
-                expected: LAYOUT_VERSION
-            })
-        );
+        assert_eq!(sample.validate(), Err(SampleError::LayoutVersion { found, expected: LAYOUT_VERSION }));
     }
 }

@@ -14,13 +14,7 @@ pub enum SampleError {
     NonFinite { field: &'static str, index: usize },
     /// A value lies outside its plausible range `min..=max`.
     #[error("{field}[{index}] = {value} outside {min}..={max}")]
-    OutOfRange {
-        field: &'static str,
-        index: usize,
-        value: f64,
-        min: f64,
-        max: f64,
-    },
+    OutOfRange { field: &'static str, index: usize, value: f64, min: f64, max: f64 },
     /// The sample was written with a different layout of this crate.
     #[error("layout version {found}, expected {expected}")]
     LayoutVersion { found: u32, expected: u32 },
@@ -45,10 +39,7 @@ pub struct Bounds {
 impl Bounds {
     /// `-limit..=limit`.
     pub const fn symmetric(limit: f64) -> Self {
-        Self {
-            min: -limit,
-            max: limit,
-        }
+        Self { min: -limit, max: limit }
     }
 
     /// Checks one value; `field` and `index` name it in the error.
@@ -58,13 +49,7 @@ impl Bounds {
         }
         if value < self.min || value > self.max {
             let Self { min, max } = self;
-            return Err(SampleError::OutOfRange {
-                field,
-                index,
-                value,
-                min,
-                max,
-            });
+            return Err(SampleError::OutOfRange { field, index, value, min, max });
         }
         Ok(())
     }
@@ -112,33 +97,17 @@ pub const EARTH_VELOCITY: Bounds = Bounds::symmetric(100.0);
 /// `d_hat` used by the MPC.
 pub const DISTURBANCE: Bounds = Bounds::symmetric(1e3);
 /// Propeller thrust, N.
-pub const THRUST_N: Bounds = Bounds {
-    min: -ACTUATOR_TOLERANCE,
-    max: THRUST_MAX_N + ACTUATOR_TOLERANCE,
-};
+pub const THRUST_N: Bounds = Bounds { min: -ACTUATOR_TOLERANCE, max: THRUST_MAX_N + ACTUATOR_TOLERANCE };
 /// Stern-plane (delta_s) and rudder (delta_r) deflection, rad.
 pub const FIN_RAD: Bounds = Bounds::symmetric(FIN_MAX_RAD + ACTUATOR_TOLERANCE);
 /// Adaptive MPC weights `q_v`, `r_weight`: non-negative.
 pub const WEIGHT: Bounds = Bounds { min: 0.0, max: 1e9 };
 
 /// Pose eta = (x, y, z, phi, theta, psi), NED.
-pub const POSE_BOUNDS: [Bounds; 6] = [
-    POSITION_XY_M,
-    POSITION_XY_M,
-    DEPTH_M,
-    ANGLE_RAD,
-    ANGLE_RAD,
-    ANGLE_RAD,
-];
+pub const POSE_BOUNDS: [Bounds; 6] = [POSITION_XY_M, POSITION_XY_M, DEPTH_M, ANGLE_RAD, ANGLE_RAD, ANGLE_RAD];
 /// Body velocity nu = (u, v, w, p, q, r).
-pub const BODY_VELOCITY_BOUNDS: [Bounds; 6] = [
-    LINEAR_SPEED_MPS,
-    LINEAR_SPEED_MPS,
-    LINEAR_SPEED_MPS,
-    ANGULAR_RATE_RADPS,
-    ANGULAR_RATE_RADPS,
-    ANGULAR_RATE_RADPS,
-];
+pub const BODY_VELOCITY_BOUNDS: [Bounds; 6] =
+    [LINEAR_SPEED_MPS, LINEAR_SPEED_MPS, LINEAR_SPEED_MPS, ANGULAR_RATE_RADPS, ANGULAR_RATE_RADPS, ANGULAR_RATE_RADPS];
 /// Actuators (thrust, delta_s, delta_r).
 pub const ACTUATOR_BOUNDS: [Bounds; 3] = [THRUST_N, FIN_RAD, FIN_RAD];
 
@@ -148,19 +117,11 @@ pub(crate) fn check_values<const N: usize>(
     values: &[f64; N],
     bounds: &[Bounds; N],
 ) -> Result<(), SampleError> {
-    values
-        .iter()
-        .zip(bounds)
-        .enumerate()
-        .try_for_each(|(index, (&value, b))| b.check(field, index, value))
+    values.iter().zip(bounds).enumerate().try_for_each(|(index, (&value, b))| b.check(field, index, value))
 }
 
 /// Checks that `flags` uses only the bits in `defined`.
-pub(crate) fn check_flags(
-    field: &'static str,
-    flags: u32,
-    defined: u32,
-) -> Result<(), SampleError> {
+pub(crate) fn check_flags(field: &'static str, flags: u32, defined: u32) -> Result<(), SampleError> {
     match flags & !defined {
         0 => Ok(()),
         bits => Err(SampleError::UnknownFlags { field, bits }),
@@ -225,23 +186,11 @@ mod tests {
         let b = [Bounds::symmetric(1.0); 2];
         assert_eq!(check_values("v", &[1.0, -1.0], &b), Ok(()));
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            assert_eq!(
-                check_values("v", &[0.0, bad], &b),
-                Err(SampleError::NonFinite {
-                    field: "v",
-                    index: 1
-                })
-            );
+            assert_eq!(check_values("v", &[0.0, bad], &b), Err(SampleError::NonFinite { field: "v", index: 1 }));
         }
         assert_eq!(
             check_values("v", &[1.5, 0.0], &b),
-            Err(SampleError::OutOfRange {
-                field: "v",
-                index: 0,
-                value: 1.5,
-                min: -1.0,
-                max: 1.0
-            })
+            Err(SampleError::OutOfRange { field: "v", index: 0, value: 1.5, min: -1.0, max: 1.0 })
         );
     }
 
@@ -255,23 +204,14 @@ mod tests {
             [0.0, FIN_MAX_RAD + 1e-6, 0.0],
             [0.0, 0.0, -FIN_MAX_RAD - 1e-6],
         ] {
-            assert!(
-                check_values("u", &beyond, &ACTUATOR_BOUNDS).is_err(),
-                "{beyond:?}"
-            );
+            assert!(check_values("u", &beyond, &ACTUATOR_BOUNDS).is_err(), "{beyond:?}");
         }
     }
 
     #[test]
     fn undefined_flag_bits_are_rejected() {
         assert_eq!(check_flags("f", 0b01, 0b01), Ok(()));
-        assert_eq!(
-            check_flags("f", 0b11, 0b01),
-            Err(SampleError::UnknownFlags {
-                field: "f",
-                bits: 0b10
-            })
-        );
+        assert_eq!(check_flags("f", 0b11, 0b01), Err(SampleError::UnknownFlags { field: "f", bits: 0b10 }));
     }
 
     #[test]
@@ -279,26 +219,11 @@ mod tests {
         let mut guard = SeqGuard::default();
         assert_eq!(guard.accept(5), Ok(()));
         assert_eq!(guard.accept(6), Ok(()));
-        assert_eq!(
-            guard.accept(6),
-            Err(SampleError::Stale {
-                seq: 6,
-                last_seq: 6
-            })
-        );
-        assert_eq!(
-            guard.accept(2),
-            Err(SampleError::Stale {
-                seq: 2,
-                last_seq: 6
-            })
-        );
+        assert_eq!(guard.accept(6), Err(SampleError::Stale { seq: 6, last_seq: 6 }));
+        assert_eq!(guard.accept(2), Err(SampleError::Stale { seq: 2, last_seq: 6 }));
         assert_eq!(guard.accept(9), Ok(()));
         assert_eq!(guard.last_seq(), Some(9));
-        assert_eq!(
-            (guard.accepted(), guard.rejected(), guard.skipped()),
-            (3, 2, 2)
-        );
+        assert_eq!((guard.accepted(), guard.rejected(), guard.skipped()), (3, 2, 2));
     }
 
     #[test]

@@ -47,7 +47,10 @@ pub fn binary(bin: &str) -> PathBuf {
     // `cargo test --workspace`, so an up-to-date binary is a no-op check (0.3 s) instead of a
     // rebuild of the package and its dependencies with other features (35 s each here), which
     // the next workspace build would undo again.
-    cargo.args(["build", "--quiet", "--workspace", "--bin", bin]).current_dir(workspace).env("CARGO_TARGET_DIR", target_dir);
+    cargo
+        .args(["build", "--quiet", "--workspace", "--bin", bin])
+        .current_dir(workspace)
+        .env("CARGO_TARGET_DIR", target_dir);
     match profile {
         "debug" => {}
         "release" => {
@@ -200,7 +203,13 @@ pub fn signal(pid: i32, signal: libc::c_int) {
 
 /// The pids of the status reply's processes.
 pub fn child_pids(status: &Value) -> Vec<i32> {
-    status["processes"].as_array().expect("processes").iter().filter_map(|p| p["pid"].as_i64()).map(|p| p as i32).collect()
+    status["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .filter_map(|p| p["pid"].as_i64())
+        .map(|p| p as i32)
+        .collect()
 }
 
 /// Waits until none of `pids` is alive; returns how long that took, or None after `patience`.

@@ -12,7 +12,18 @@ use eddy_tests::{eddy, Run};
 fn assert_refused(run: &Run, args: &[&str], named: &str) {
     let out = run.out();
     let out = out.to_str().expect("UTF-8 path");
-    let args: Vec<&str> = args.iter().map(|a| if *a == "RUN" { run.name.as_str() } else if *a == "OUT" { out } else { a }).collect();
+    let args: Vec<&str> = args
+        .iter()
+        .map(|a| {
+            if *a == "RUN" {
+                run.name.as_str()
+            } else if *a == "OUT" {
+                out
+            } else {
+                a
+            }
+        })
+        .collect();
     let output: Output = Command::new(eddy()).args(&args).output().expect("running eddy");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");

@@ -29,19 +29,33 @@ const FALLBACK: u32 = 2;
 /// `eddy up` and the status seen 1.5 s after the kill.
 fn kill_during_a_realtime_run(run: &Run, role: &str) -> (Output, Value) {
     let mut up = run.up(&["--mode", "realtime", "--scenario", "current30", "--duration", "8"]);
-    let child = up.stdin(std::process::Stdio::null()).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().expect("starting eddy up");
+    let child = up
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starting eddy up");
     let status = run.wait_for_cycle(40, Duration::from_secs(60));
     let pid = pid_of(&status, role);
     signal(pid, libc::SIGKILL);
     std::thread::sleep(Duration::from_millis(1500));
     let later = run.status().unwrap_or(Value::Null);
     let output = child.wait_with_output().expect("waiting for eddy up");
-    eprintln!("--- {role}: stdout\n{}\n--- stderr\n{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    eprintln!(
+        "--- {role}: stdout\n{}\n--- stderr\n{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
     (output, later)
 }
 
 fn pid_of(status: &Value, role: &str) -> i32 {
-    let process = status["processes"].as_array().expect("processes").iter().find(|p| p["role"] == role).expect("the role in the status");
+    let process = status["processes"]
+        .as_array()
+        .expect("processes")
+        .iter()
+        .find(|p| p["role"] == role)
+        .expect("the role in the status");
     process["pid"].as_i64().expect("a running process") as i32
 }
 
@@ -75,7 +89,8 @@ fn assert_restarted(role: &str, flag: u32) {
     assert!(output.status.success(), "eddy up failed after the {role} was killed");
     let stdout = String::from_utf8_lossy(&output.stdout);
     assert!(restarts_in(&stdout) >= 1, "no restart counted: {stdout}");
-    let process = later["processes"].as_array().expect("processes").iter().find(|p| p["role"] == role).expect("role").clone();
+    let process =
+        later["processes"].as_array().expect("processes").iter().find(|p| p["role"] == role).expect("role").clone();
     assert_eq!(process["restarts"], 1, "{later}");
     assert_eq!(process["state"], "running", "{later}");
     if role == "observer" {
@@ -99,7 +114,10 @@ fn assert_restarted(role: &str, flag: u32) {
     assert!(fresh >= 30, "{fresh} of the last 40 periods had a command: the {role} did not come back");
     if role == "observer" {
         let estimated = tail.iter().filter(|r| r.flags & FALLBACK == 0 && r.generation == 2).count();
-        assert!(estimated >= 30, "{estimated} of the last 40 periods had a generation-2 estimate: the observer did not come back");
+        assert!(
+            estimated >= 30,
+            "{estimated} of the last 40 periods had a generation-2 estimate: the observer did not come back"
+        );
     }
     eprintln!("{role} killed: {} rows, {marked} flagged {flag}, run.json {file}", rows.len());
     assert!(run.files().is_empty(), "left behind {:?}", run.files());

@@ -86,7 +86,13 @@ impl Stack {
     fn start() -> Self {
         let run = Run::new();
         let launch = run.launch_file("paced.toml", &paced_launch(1));
-        let mut up = run.up(&["--launch", launch.to_str().expect("UTF-8 path")]).args(MISSION).stdin(Stdio::null()).stderr(Stdio::piped()).spawn().expect("starting eddy up");
+        let mut up = run
+            .up(&["--launch", launch.to_str().expect("UTF-8 path")])
+            .args(MISSION)
+            .stdin(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starting eddy up");
         let mut pipe = up.stderr.take().expect("stderr");
         let stderr = std::thread::spawn(move || {
             let mut text = String::new();
@@ -104,7 +110,8 @@ impl Stack {
     fn fuzz<T: Payload>(&self, make: impl Fn(u64, u64, &mut Bits) -> T, mut watch: impl FnMut() -> bool) {
         let transport = Transport::new(&self.run.name).expect("joining the run");
         let settings = StackSettings::default();
-        let mut outs: Vec<Outbox<T>> = (0..PUBLISHERS).map(|_| transport.outbox(&settings).expect("a publisher")).collect();
+        let mut outs: Vec<Outbox<T>> =
+            (0..PUBLISHERS).map(|_| transport.outbox(&settings).expect("a publisher")).collect();
         let mut cycles = transport.inbox::<Cycle>(&settings).expect("a cycle subscriber");
         let mut bits = Bits(0x9e37_79b9_7f4a_7c15);
         let until = Instant::now() + PATIENCE;
@@ -150,9 +157,14 @@ impl Stack {
         wait_gone(&self.children, Duration::from_secs(5)).expect("children still alive");
         let stderr = self.stderr.join().expect("the stderr thread");
         let out = self.run.out();
-        let file: Value = serde_json::from_str(&fs::read_to_string(out.join("run.json")).expect("run.json")).expect("JSON");
+        let file: Value =
+            serde_json::from_str(&fs::read_to_string(out.join("run.json")).expect("run.json")).expect("JSON");
         let rows = fs::read_to_string(out.join("timeseries.csv")).expect("timeseries.csv");
-        assert_eq!((file["failsafe_cycles"].as_u64(), file["fallback_cycles"].as_u64()), (Some(0), Some(0)), "the stack was disturbed: {file}");
+        assert_eq!(
+            (file["failsafe_cycles"].as_u64(), file["fallback_cycles"].as_u64()),
+            (Some(0), Some(0)),
+            "the stack was disturbed: {file}"
+        );
         assert_undisturbed(&self.run, &rows);
         assert!(self.run.files().is_empty(), "left behind {:?}", self.run.files());
         (file, rows, stderr)
@@ -165,12 +177,21 @@ fn assert_undisturbed(run: &Run, rows: &str) {
     let mission = run.dir.join("mission");
     let n = rows.lines().count();
     let flown = format!("{}", (n - 1) as f64 * 0.05);
-    let status = Process::new(eddy()).args(["mission", "--quiet", "--out"]).arg(&mission).args(&MISSION[..2]).args(["--duration", &flown]).status().expect("running eddy mission");
+    let status = Process::new(eddy())
+        .args(["mission", "--quiet", "--out"])
+        .arg(&mission)
+        .args(&MISSION[..2])
+        .args(["--duration", &flown])
+        .status()
+        .expect("running eddy mission");
     assert!(status.success(), "eddy mission: {status}");
     let theirs = fs::read_to_string(mission.join("timeseries.csv")).expect("the mission's timeseries.csv");
     assert!(n > (SAMPLES / PER_CYCLE) as usize / PUBLISHERS, "only {n} rows");
     let differs = rows.lines().zip(theirs.lines()).position(|(a, b)| a != b);
-    assert!(differs.is_none() && theirs.lines().count() >= n, "the fuzzed stack's row {differs:?} differs from eddy mission's (of {n} rows)");
+    assert!(
+        differs.is_none() && theirs.lines().count() >= n,
+        "the fuzzed stack's row {differs:?} differs from eddy mission's (of {n} rows)"
+    );
 }
 
 /// The MPC's counts as it printed them at its exit, `[invalid, old]` for measurements and
@@ -178,8 +199,14 @@ fn assert_undisturbed(run: &Run, rows: &str) {
 /// one write, but may follow a piece of another process's exit message.
 fn mpc_refused(stderr: &str) -> ([u64; 2], [u64; 2]) {
     const PREFIX: &str = "mpc: refused inputs: measurements ";
-    let Some(line) = stderr.lines().find_map(|l| l.find(PREFIX).map(|at| &l[at + PREFIX.len()..])) else { return ([0; 2], [0; 2]) };
-    let n: Vec<u64> = line.split(|c: char| !c.is_ascii_digit()).filter(|w| !w.is_empty()).map(|w| w.parse().expect("a count")).collect();
+    let Some(line) = stderr.lines().find_map(|l| l.find(PREFIX).map(|at| &l[at + PREFIX.len()..])) else {
+        return ([0; 2], [0; 2]);
+    };
+    let n: Vec<u64> = line
+        .split(|c: char| !c.is_ascii_digit())
+        .filter(|w| !w.is_empty())
+        .map(|w| w.parse().expect("a count"))
+        .collect();
     assert_eq!(n.len(), 4, "mpc: refused inputs: measurements {line}");
     ([n[0], n[1]], [n[2], n[3]])
 }
@@ -198,7 +225,9 @@ fn bad_command(i: u64, next: u64, bits: &mut Bits) -> Command {
         5 => c.flags = 1 << (8 + bits.below(24)),
         6 => {
             // Random bits in every value field, and a NaN so that it is surely invalid.
-            for v in c.u_c.iter_mut().chain(c.q_v.iter_mut()).chain(c.r_weight.iter_mut()).chain(c.d_hat_used.iter_mut()) {
+            for v in
+                c.u_c.iter_mut().chain(c.q_v.iter_mut()).chain(c.r_weight.iter_mut()).chain(c.d_hat_used.iter_mut())
+            {
                 *v = bits.any();
             }
             c.d_hat_used[bits.below(6)] = f64::NAN;
@@ -223,7 +252,11 @@ fn ten_thousand_bad_commands_are_counted_and_change_nothing() {
 
 /// Bad measurement number `i`.
 fn bad_measurement(i: u64, next: u64, bits: &mut Bits) -> Measurement {
-    let mut m = Measurement { eta: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0], nu: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0], ..Measurement::default() };
+    let mut m = Measurement {
+        eta: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0],
+        nu: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ..Measurement::default()
+    };
     m.header.seq = next;
     m.header.sim_time_s = 0.05 * next as f64;
     match i % 8 {
@@ -278,7 +311,12 @@ fn ten_thousand_bad_measurements_are_counted_by_the_observer_and_the_mpc() {
 /// Bad estimate number `i`: of the FTESO the run flies, generation 1 (the one in charge) or 2
 /// (a newer one the MPC would switch to, were it valid).
 fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
-    let mut e = Estimate { kind: ObserverKind::Fteso as u32, z1: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0], z2: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0], ..Estimate::default() };
+    let mut e = Estimate {
+        kind: ObserverKind::Fteso as u32,
+        z1: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0],
+        z2: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+        ..Estimate::default()
+    };
     e.header.seq = next;
     e.header.sim_time_s = 0.05 * next as f64;
     e.header.generation = 1 + (bits.next() % 2) as u32;
@@ -292,7 +330,13 @@ fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
         4 => e.kind = 3 + (bits.next() % 1000) as u32,
         5 => e.flags = 1 << (8 + bits.below(24)),
         6 => {
-            for v in e.z1.iter_mut().chain(e.z2.iter_mut()).chain(e.z3.iter_mut()).chain(e.d_hat.iter_mut()).chain(e.d_hat_filter.iter_mut()) {
+            for v in
+                e.z1.iter_mut()
+                    .chain(e.z2.iter_mut())
+                    .chain(e.z3.iter_mut())
+                    .chain(e.d_hat.iter_mut())
+                    .chain(e.d_hat_filter.iter_mut())
+            {
                 *v = bits.any();
             }
             e.d_hat_filter[bits.below(6)] = f64::NAN;

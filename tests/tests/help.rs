@@ -18,15 +18,33 @@ fn assert_codes(args: &[&str], codes: &[&str]) {
 
 fn assert_codes_of(exe: &Path, args: &[&str], codes: &[&str]) {
     let text = help(exe, args);
-    let table = text.split_once("Exit codes:").map(|(_, t)| t).unwrap_or_else(|| panic!("{} {args:?} --help has no exit codes:\n{text}", exe.display()));
+    let table = text
+        .split_once("Exit codes:")
+        .map(|(_, t)| t)
+        .unwrap_or_else(|| panic!("{} {args:?} --help has no exit codes:\n{text}", exe.display()));
     for code in codes {
-        assert!(table.lines().any(|l| l.trim_start().starts_with(&format!("{code}  "))), "{} {args:?} --help lacks exit code {code}:\n{table}", exe.display());
+        assert!(
+            table.lines().any(|l| l.trim_start().starts_with(&format!("{code}  "))),
+            "{} {args:?} --help lacks exit code {code}:\n{table}",
+            exe.display()
+        );
     }
 }
 
 #[test]
 fn the_cli_verbs_list_their_exit_codes() {
-    for verb in [&[][..], &["up"], &["status"], &["down"], &["swap-observer"], &["latency"], &["latency", "report"], &["mission"], &["maneuver"], &["compare"]] {
+    for verb in [
+        &[][..],
+        &["up"],
+        &["status"],
+        &["down"],
+        &["swap-observer"],
+        &["latency"],
+        &["latency", "report"],
+        &["mission"],
+        &["maneuver"],
+        &["compare"],
+    ] {
         assert_codes(verb, &["0", "1", "2", "3", "4", "5"]);
     }
 }

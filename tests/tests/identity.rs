@@ -15,7 +15,8 @@ const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "200"];
 const COLD_START: [&str; 4] = ["--scenario", "vortex", "--duration", "200"];
 
 /// The launch file of a stack whose services spin.
-const SPINNING: &str = "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
+const SPINNING: &str =
+    "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
 
 /// Flies `mission` in both ways; returns the stack's metrics.json (without solve times).
 fn assert_identical(controller: &str, spin: bool, mission_args: [&str; 4]) -> Value {
@@ -25,13 +26,21 @@ fn assert_identical(controller: &str, spin: bool, mission_args: [&str; 4]) -> Va
     let mission = run.dir.join("mission");
     // Both at once: lockstep results do not depend on the load, and the stack's pipeline keeps
     // about one core busy, which leaves the other to the mission.
-    let mut in_process = Reaped(Command::new(eddy())
-        .args(["mission", "--quiet", "--controller", controller, "--out"])
-        .arg(&mission)
+    let mut in_process = Reaped(
+        Command::new(eddy())
+            .args(["mission", "--quiet", "--controller", controller, "--out"])
+            .arg(&mission)
+            .args(mission_args)
+            .spawn()
+            .expect("running eddy mission"),
+    );
+    let status = run
+        .up(&["--mode", "lockstep", "--controller", controller])
+        .arg("--launch")
+        .arg(&launch)
         .args(mission_args)
-        .spawn()
-        .expect("running eddy mission"));
-    let status = run.up(&["--mode", "lockstep", "--controller", controller]).arg("--launch").arg(&launch).args(mission_args).status().expect("running eddy up");
+        .status()
+        .expect("running eddy up");
     assert!(status.success(), "eddy up: {status}");
     let status = in_process.0.wait().expect("waiting for eddy mission");
     assert!(status.success(), "eddy mission: {status}");

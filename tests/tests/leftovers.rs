@@ -31,7 +31,11 @@ fn twenty_sigkilled_runs_leave_nothing_once_the_next_has_started() {
         let status = run.wait_for_cycle(5, Duration::from_secs(60));
         let files = run.files();
         let count = *baseline.get_or_insert(files.len());
-        assert!(files.len() <= count, "run {i}: {} files under the prefix, the first run had {count}: {files:#?}", files.len());
+        assert!(
+            files.len() <= count,
+            "run {i}: {} files under the prefix, the first run had {count}: {files:#?}",
+            files.len()
+        );
         let children = child_pids(&status);
         assert_eq!(children.len(), 4, "run {i}: {status}");
         sigkill_stack(&mut up, &children);

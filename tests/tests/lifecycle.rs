@@ -30,7 +30,8 @@ fn sigint_stops_every_child_within_a_second_and_leaves_complete_rows() {
     assert!(run.files().is_empty(), "left behind {:?}", run.files());
     assert!(!run.registered());
     let text = fs::read_to_string(run.out().join("timeseries.csv")).expect("timeseries.csv");
-    let rows: Vec<TelemetryRow> = text.lines().skip(1).map(|l| TelemetryRow::parse(l).expect("a complete row")).collect();
+    let rows: Vec<TelemetryRow> =
+        text.lines().skip(1).map(|l| TelemetryRow::parse(l).expect("a complete row")).collect();
     assert!(rows.len() > 40, "{} rows", rows.len());
     assert!(run.out().join("run.json").exists() && run.out().join("metrics.json").exists());
 }

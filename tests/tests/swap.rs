@@ -56,7 +56,12 @@ fn a_lockstep_swap_flies_as_eddy_stack() {
     let run = Run::new();
     let mission = run.dir.join("mission");
     let args = ["--duration", "40", "--swap-at", "10:leso", "--swap-at", "25:fteso"];
-    let status = Command::new(eddy()).args(["mission", "--quiet", "--out"]).arg(&mission).args(args).status().expect("running eddy mission");
+    let status = Command::new(eddy())
+        .args(["mission", "--quiet", "--out"])
+        .arg(&mission)
+        .args(args)
+        .status()
+        .expect("running eddy mission");
     assert!(status.success(), "eddy mission: {status}");
     let status = run.up(&["--mode", "lockstep"]).args(args).status().expect("running eddy up");
     assert!(status.success(), "eddy up: {status}");
@@ -95,8 +100,20 @@ fn observer_pids(run: &Run, until: Instant) -> BTreeMap<u64, i64> {
 fn three_swaps_in_a_realtime_minute_miss_no_deadline() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let run = Run::new();
-    let args = ["--mode", "realtime", "--duration", "60", "--swap-at", "15:leso", "--swap-at", "30:fteso", "--swap-at", "45:leso"];
-    let child = run.up(&args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("eddy up");
+    let args = [
+        "--mode",
+        "realtime",
+        "--duration",
+        "60",
+        "--swap-at",
+        "15:leso",
+        "--swap-at",
+        "30:fteso",
+        "--swap-at",
+        "45:leso",
+    ];
+    let child =
+        run.up(&args).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("eddy up");
     let pids = observer_pids(&run, Instant::now() + Duration::from_secs(90));
     let output: Output = child.wait_with_output().expect("waiting for eddy up");
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -125,13 +142,18 @@ fn three_swaps_in_a_realtime_minute_miss_no_deadline() {
     let seqs: Vec<u64> = windows.iter().map(|w| w["seq"].as_u64().expect("seq")).collect();
     assert_eq!(seqs, swaps.iter().map(|&i| i as u64).collect::<Vec<_>>(), "{latency}");
     for w in windows {
-        eprintln!("swap window of cycle {}: {} cycles, {} missed, worst {}", w["seq"], w["cycles"], w["misses"], w["worst"]);
+        eprintln!(
+            "swap window of cycle {}: {} cycles, {} missed, worst {}",
+            w["seq"], w["cycles"], w["misses"], w["worst"]
+        );
     }
     assert!(run.files().is_empty(), "left behind {:?}", run.files());
-    let flagged: Vec<(usize, u32)> = rows.iter().enumerate().filter(|(_, r)| r.flags != 0).map(|(i, r)| (i, r.flags)).collect();
+    let flagged: Vec<(usize, u32)> =
+        rows.iter().enumerate().filter(|(_, r)| r.flags != 0).map(|(i, r)| (i, r.flags)).collect();
     // Each swap's window (the new observer's start, its shadow, the old one's exit) first, then
     // the whole run: a failsafe (1) or fallback (2) cycle anywhere is a miss too.
-    let in_windows: Vec<_> = flagged.iter().filter(|(i, _)| swaps.iter().any(|s| (s - 40..=s + 20).contains(i))).collect();
+    let in_windows: Vec<_> =
+        flagged.iter().filter(|(i, _)| swaps.iter().any(|s| (s - 40..=s + 20).contains(i))).collect();
     assert!(in_windows.is_empty(), "flagged cycles in a swap window: {in_windows:?}");
     assert_eq!(file["missed_deadlines"], 0, "flagged cycles (cycle, flags): {flagged:?}; {file}");
     assert!(flagged.is_empty(), "flagged cycles (cycle, flags): {flagged:?}");
@@ -145,7 +167,11 @@ fn swap_observer(run: &Run, kind: &str, fault: Option<&str>) -> Output {
         args.extend(["--inject-fault", f]);
     }
     let output = run.eddy("swap-observer", &args);
-    eprintln!("swap-observer {kind} {fault:?}: {}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr));
+    eprintln!(
+        "swap-observer {kind} {fault:?}: {}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
     output
 }
 
@@ -160,16 +186,31 @@ fn observer_in_charge(run: &Run) -> Value {
 fn a_failed_swap_leaves_the_old_observer_in_charge() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let run = Run::new();
-    let child = run.up(&["--mode", "realtime", "--duration", "20"]).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("eddy up");
+    let child = run
+        .up(&["--mode", "realtime", "--duration", "20"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("eddy up");
     run.wait_for_cycle(20, Duration::from_secs(60));
     let first = observer_in_charge(&run);
     for (fault, why) in [("start", "before taking over"), ("shadow", "its shadow output was invalid")] {
         let output = swap_observer(&run, "leso", Some(fault));
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert_eq!(output.status.code(), Some(1), "{stderr}");
-        assert!(stderr.contains("abandoned") && stderr.contains(why) && stderr.contains("fteso (generation 1) stays in charge"), "{stderr}");
+        assert!(
+            stderr.contains("abandoned")
+                && stderr.contains(why)
+                && stderr.contains("fteso (generation 1) stays in charge"),
+            "{stderr}"
+        );
         let observer = observer_in_charge(&run);
-        assert_eq!((&observer["pid"], &observer["generation"]), (&first["pid"], &first["generation"]), "the old observer is not in charge");
+        assert_eq!(
+            (&observer["pid"], &observer["generation"]),
+            (&first["pid"], &first["generation"]),
+            "the old observer is not in charge"
+        );
     }
     let output = swap_observer(&run, "leso", None);
     assert!(output.status.success(), "a good swap after the failed ones");

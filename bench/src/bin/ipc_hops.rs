@@ -185,7 +185,10 @@ fn child(role: &str) -> anyhow::Result<()> {
 
 fn summarise(measured: &[(Variant, Laps)], rounds: u64, cores: usize) -> Results {
     let find = |kind: Kind, topology: Topology, pinned: bool| {
-        let (_, laps) = measured.iter().find(|(v, _)| (v.kind, v.topology, v.pinned) == (kind, topology, pinned)).expect("every variant ran");
+        let (_, laps) = measured
+            .iter()
+            .find(|(v, _)| (v.kind, v.topology, v.pinned) == (kind, topology, pinned))
+            .expect("every variant ran");
         laps
     };
     let pinning = |pinned: bool| if pinned { "pinned" } else { "unpinned" };
@@ -194,7 +197,11 @@ fn summarise(measured: &[(Variant, Laps)], rounds: u64, cores: usize) -> Results
     for topology in Topology::ALL {
         for pinned in [false, true] {
             let of = format!("{} {}", topology.name(), pinning(pinned));
-            iceoryx2_over_uds.push(Ratio::new(of, find(Kind::Iceoryx2, topology, pinned), find(Kind::Uds, topology, pinned)));
+            iceoryx2_over_uds.push(Ratio::new(
+                of,
+                find(Kind::Iceoryx2, topology, pinned),
+                find(Kind::Uds, topology, pinned),
+            ));
         }
         for kind in Kind::ALL {
             let of = format!("{} {}", kind.name(), topology.name());
@@ -205,7 +212,15 @@ fn summarise(measured: &[(Variant, Laps)], rounds: u64, cores: usize) -> Results
         rounds,
         warmup: measure::WARMUP,
         cores,
-        measured: measured.iter().map(|&(v, laps)| Measured { transport: v.kind.name(), topology: v.topology.name(), pinned: v.pinned, laps }).collect(),
+        measured: measured
+            .iter()
+            .map(|&(v, laps)| Measured {
+                transport: v.kind.name(),
+                topology: v.topology.name(),
+                pinned: v.pinned,
+                laps,
+            })
+            .collect(),
         iceoryx2_over_uds,
         pinned_over_unpinned,
     }
@@ -213,12 +228,20 @@ fn summarise(measured: &[(Variant, Laps)], rounds: u64, cores: usize) -> Results
 
 fn print(r: &Results) {
     println!("ipc_hops: {} laps per variant after {} warm-up laps, {} cores", r.rounds, r.warmup, r.cores);
-    println!("hop = measurement published → received one process further; ring = simulator → observer → MPC → simulator\n");
-    println!("{:<10}{:<6}{:<10}{:>10}{:>10}{:>10}{:>6}", "transport", "laps", "pinning", "p50 µs", "p99 µs", "max µs", "lost");
+    println!(
+        "hop = measurement published → received one process further; ring = simulator → observer → MPC → simulator\n"
+    );
+    println!(
+        "{:<10}{:<6}{:<10}{:>10}{:>10}{:>10}{:>6}",
+        "transport", "laps", "pinning", "p50 µs", "p99 µs", "max µs", "lost"
+    );
     for m in &r.measured {
         let pinning = if m.pinned { "pinned" } else { "unpinned" };
         let l = &m.laps;
-        println!("{:<10}{:<6}{:<10}{:>10.1}{:>10.1}{:>10.1}{:>6}", m.transport, m.topology, pinning, l.p50_us, l.p99_us, l.max_us, l.lost);
+        println!(
+            "{:<10}{:<6}{:<10}{:>10.1}{:>10.1}{:>10.1}{:>6}",
+            m.transport, m.topology, pinning, l.p50_us, l.p99_us, l.max_us, l.lost
+        );
     }
     for (title, ratios) in [("iceoryx2 / uds", &r.iceoryx2_over_uds), ("pinned / unpinned", &r.pinned_over_unpinned)] {
         println!("\n{:<26}{:>8}{:>8}{:>8}", title, "p50", "p99", "max");
@@ -232,7 +255,8 @@ fn write(path: &Path, results: &Results) -> anyhow::Result<()> {
     if let Some(dir) = path.parent() {
         fs::create_dir_all(dir)?;
     }
-    fs::write(path, serde_json::to_string_pretty(results)? + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+    fs::write(path, serde_json::to_string_pretty(results)? + "\n")
+        .with_context(|| format!("cannot write {}", path.display()))?;
     println!("\nwrote {}", path.display());
     Ok(())
 }

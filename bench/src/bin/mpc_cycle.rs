@@ -22,8 +22,8 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use eddy_mpc::{Jacobian, PhaseTimes, SqpMode};
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use serde::Serialize;
 
 /// Time the MPC per cycle over a whole mission, RTI against full SQP.
@@ -138,7 +138,8 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
     }
     let n = cycles.len().max(1) as f64;
     let mean_of = |f: fn(&CycleTime) -> f64| cycles.iter().map(f).sum::<f64>() / n;
-    let (mean_ms, simulate_ms, linearise_ms) = (mean_of(|c| c.total_ms), mean_of(|c| c.simulate_ms), mean_of(|c| c.linearise_ms));
+    let (mean_ms, simulate_ms, linearise_ms) =
+        (mean_of(|c| c.total_ms), mean_of(|c| c.simulate_ms), mean_of(|c| c.linearise_ms));
     let (condense_ms, qp_ms) = (mean_of(|c| c.condense_ms), mean_of(|c| c.qp_ms));
     // Slowest first: the percentiles read off this order, the report lists its head.
     cycles.sort_by(|a, b| b.total_ms.total_cmp(&a.total_ms));
@@ -168,7 +169,13 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
     let threads = args.linearise_threads;
-    let rti = |jacobian, threads, substeps| Variant { mode: SqpMode::RealTimeIteration, name: "real-time iteration", jacobian, threads, substeps };
+    let rti = |jacobian, threads, substeps| Variant {
+        mode: SqpMode::RealTimeIteration,
+        name: "real-time iteration",
+        jacobian,
+        threads,
+        substeps,
+    };
     let mut variants = vec![
         rti(Jacobian::Analytic, 1, None),
         rti(Jacobian::Analytic, 1, Some(1)),
@@ -176,11 +183,37 @@ fn main() -> anyhow::Result<()> {
         rti(Jacobian::Analytic, threads, None),
     ];
     if !args.rti_only {
-        variants.push(Variant { mode: SqpMode::PAPER, name: "full SQP (50 it, 1e-4)", jacobian: Jacobian::Analytic, threads: 1, substeps: None });
+        variants.push(Variant {
+            mode: SqpMode::PAPER,
+            name: "full SQP (50 it, 1e-4)",
+            jacobian: Jacobian::Analytic,
+            threads: 1,
+            substeps: None,
+        });
     }
     let runs = variants.iter().map(|v| fly(&args, v)).collect::<anyhow::Result<Vec<_>>>()?;
-    println!("MPC time per cycle, {} / {}, {} s mission (paper: 12.4 ms mean, 28.7 ms worst)", args.scenario, args.controller, args.duration);
-    println!("{:<24} {:>11} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}", "mode", "jacobian", "threads", "lin sub", "cycles", "mean", "p50", "p99", "max", "simulate", "linearise", "condense", "qp", "failures", "RMSE");
+    println!(
+        "MPC time per cycle, {} / {}, {} s mission (paper: 12.4 ms mean, 28.7 ms worst)",
+        args.scenario, args.controller, args.duration
+    );
+    println!(
+        "{:<24} {:>11} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8}   {:>8} {:>9} {:>8} {:>7}  {:>8} {:>6}",
+        "mode",
+        "jacobian",
+        "threads",
+        "lin sub",
+        "cycles",
+        "mean",
+        "p50",
+        "p99",
+        "max",
+        "simulate",
+        "linearise",
+        "condense",
+        "qp",
+        "failures",
+        "RMSE"
+    );
     for r in &runs {
         println!(
             "{:<24} {:>11} {:>7} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3}  {:>8} {:>6.2}",
@@ -188,7 +221,12 @@ fn main() -> anyhow::Result<()> {
         );
     }
     let ratio = |what: &str, a: &ModeStats, b: &ModeStats| {
-        println!("{what}: median {:.2}x, p99 {:.2}x, max {:.2}x (same mission, same run)", a.p50_ms / b.p50_ms, a.p99_ms / b.p99_ms, a.max_ms / b.max_ms);
+        println!(
+            "{what}: median {:.2}x, p99 {:.2}x, max {:.2}x (same mission, same run)",
+            a.p50_ms / b.p50_ms,
+            a.p99_ms / b.p99_ms,
+            a.max_ms / b.max_ms
+        );
     };
     ratio("RTI, default (exact) / coarse Jacobian", &runs[0], &runs[1]);
     ratio("RTI, analytic / finite-difference Jacobian", &runs[0], &runs[2]);
@@ -208,7 +246,8 @@ fn main() -> anyhow::Result<()> {
     if let Some(dir) = args.out.parent() {
         fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    fs::write(&args.out, serde_json::to_string_pretty(&runs)? + "\n").with_context(|| format!("writing {}", args.out.display()))?;
+    fs::write(&args.out, serde_json::to_string_pretty(&runs)? + "\n")
+        .with_context(|| format!("writing {}", args.out.display()))?;
     println!("wrote {}", args.out.display());
     Ok(())
 }

@@ -55,7 +55,16 @@ fn timed(args: &Args, verb: &[&str], dir: &Path) -> anyhow::Result<f64> {
     let started = Instant::now();
     let status = Command::new(eddy()?)
         .args(verb)
-        .args(["--scenario", &args.scenario, "--controller", &args.controller, "--duration", &duration, "--force", "--out"])
+        .args([
+            "--scenario",
+            &args.scenario,
+            "--controller",
+            &args.controller,
+            "--duration",
+            &duration,
+            "--force",
+            "--out",
+        ])
         .arg(dir)
         .stdout(std::process::Stdio::null())
         .status()?;

@@ -169,7 +169,14 @@ impl Guidance {
     /// ground speed made good along the path at the point before, so that the reference moves as
     /// fast as the vehicle can. Depth: from `depth` toward the path's at the glide angle of
     /// [`glide`].
-    pub fn fill_reference(&self, here: &PathPosition, depth: f64, current: &Vector3<f64>, dt: f64, out: &mut [RefPoint]) {
+    pub fn fill_reference(
+        &self,
+        here: &PathPosition,
+        depth: f64,
+        current: &Vector3<f64>,
+        dt: f64,
+        out: &mut [RefPoint],
+    ) {
         let water = Vector2::new(current[0], current[1]);
         let nu_ref = Vector6::new(self.speed, 0.0, 0.0, 0.0, 0.0, 0.0);
         let (mut ahead, mut course) = (0.0, here.course);
@@ -179,7 +186,11 @@ impl Guidance {
             (p, course) = self.path.point_ahead(here.segment, here.along.max(0.0), ahead);
             let heading = crab(course, self.speed, &water).heading;
             let (z, pitch) = glide(depth, self.path.depth, self.speed, dt * (i + 1) as f64);
-            *point = RefPoint { eta_ref: Vector6::new(p[0], p[1], z, self.roll, pitch, heading), nu_ref, path_angle: course };
+            *point = RefPoint {
+                eta_ref: Vector6::new(p[0], p[1], z, self.roll, pitch, heading),
+                nu_ref,
+                path_angle: course,
+            };
         }
     }
 }
@@ -276,10 +287,7 @@ mod tests {
     fn references_advance_along_the_polyline_around_corners() {
         let g = Guidance::new(l_path(), 2.0, &Remus100Params::default());
         let here = g.path().locate(0, &Vector2::new(98.0, 1.0));
-        let mut refs = vec![
-            RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 };
-            3
-        ];
+        let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 3];
         g.fill_reference(&here, 50.0, &Vector3::zeros(), 1.0, &mut refs);
         assert!((refs[0].eta_ref[0] - 100.0).abs() < 1e-12 && refs[0].eta_ref[1].abs() < 1e-12);
         assert!((refs[2].eta_ref[0] - 100.0).abs() < 1e-12 && (refs[2].eta_ref[1] - 4.0).abs() < 1e-12);

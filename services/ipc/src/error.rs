@@ -17,16 +17,10 @@ pub enum IpcError {
     InvalidRunName { name: String, reason: &'static str },
     /// An iceoryx2 call failed; `what` says which one and on what.
     #[error("{what}: {source}")]
-    Iceoryx {
-        what: String,
-        source: Box<dyn Error + Send + Sync>,
-    },
+    Iceoryx { what: String, source: Box<dyn Error + Send + Sync> },
     /// A run file or directory could not be removed.
     #[error("removing {path:?}: {source}")]
-    Cleanup {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Cleanup { path: PathBuf, source: std::io::Error },
 }
 
 impl IpcError {
@@ -40,11 +34,6 @@ impl IpcError {
 }
 
 /// `map_err` adapter: wraps an iceoryx2 error with a description of the call.
-pub(crate) fn iceoryx<E: Error + Send + Sync + 'static>(
-    what: impl Into<String>,
-) -> impl FnOnce(E) -> IpcError {
-    move |source| IpcError::Iceoryx {
-        what: what.into(),
-        source: Box::new(source),
-    }
+pub(crate) fn iceoryx<E: Error + Send + Sync + 'static>(what: impl Into<String>) -> impl FnOnce(E) -> IpcError {
+    move |source| IpcError::Iceoryx { what: what.into(), source: Box::new(source) }
 }

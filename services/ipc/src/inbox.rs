@@ -21,16 +21,8 @@ impl<T: Payload> Inbox<T> {
     pub(crate) fn new(channel: Channel<T>) -> Result<Self, IpcError> {
         let what = || format!("creating a {} inbox", T::SERVICE);
         Ok(Self {
-            subscriber: channel
-                .pubsub
-                .subscriber_builder()
-                .create()
-                .map_err(iceoryx(what()))?,
-            listener: channel
-                .event
-                .listener_builder()
-                .create()
-                .map_err(iceoryx(what()))?,
+            subscriber: channel.pubsub.subscriber_builder().create().map_err(iceoryx(what()))?,
+            listener: channel.event.listener_builder().create().map_err(iceoryx(what()))?,
             service: channel.pubsub,
         })
     }
@@ -50,11 +42,7 @@ impl<T: Payload> Inbox<T> {
     /// by arrival order.
     pub fn drain(&mut self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
         let mut count = 0;
-        while let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(iceoryx("receiving a sample"))?
-        {
+        while let Some(sample) = self.subscriber.receive().map_err(iceoryx("receiving a sample"))? {
             f(sample.payload());
             count += 1;
         }
@@ -65,9 +53,7 @@ impl<T: Payload> Inbox<T> {
     /// does this too; call it every cycle anyway, so an inbox that was idle
     /// is connected to a restarted peer.
     pub fn update_connections(&self) -> Result<(), IpcError> {
-        self.subscriber
-            .update_connections()
-            .map_err(iceoryx("updating subscriber connections"))
+        self.subscriber.update_connections().map_err(iceoryx("updating subscriber connections"))
     }
 }
 

@@ -22,16 +22,8 @@ impl<T: Payload> Outbox<T> {
     pub(crate) fn new(channel: Channel<T>) -> Result<Self, IpcError> {
         let what = || format!("creating a {} outbox", T::SERVICE);
         Ok(Self {
-            publisher: channel
-                .pubsub
-                .publisher_builder()
-                .create()
-                .map_err(iceoryx(what()))?,
-            notifier: channel
-                .event
-                .notifier_builder()
-                .create()
-                .map_err(iceoryx(what()))?,
+            publisher: channel.pubsub.publisher_builder().create().map_err(iceoryx(what()))?,
+            notifier: channel.event.notifier_builder().create().map_err(iceoryx(what()))?,
             service: channel.pubsub,
         })
     }
@@ -48,9 +40,7 @@ impl<T: Payload> Outbox<T> {
         let mut sample = self.publisher.loan().map_err(iceoryx("loaning a sample"))?;
         fill(sample.payload_mut());
         sample.send().map_err(iceoryx("sending a sample"))?;
-        self.notifier
-            .notify()
-            .map_err(iceoryx("notifying listeners"))?;
+        self.notifier.notify().map_err(iceoryx("notifying listeners"))?;
         Ok(())
     }
 
@@ -59,11 +49,7 @@ impl<T: Payload> Outbox<T> {
     /// so an outbox that was idle connects to a restarted peer before its
     /// next sample.
     pub fn update_connections(&self) -> Result<(), IpcError> {
-        self.publisher
-            .update_connections()
-            .map_err(iceoryx("updating publisher connections"))?;
-        self.notifier
-            .update_connections()
-            .map_err(iceoryx("updating notifier connections"))
+        self.publisher.update_connections().map_err(iceoryx("updating publisher connections"))?;
+        self.notifier.update_connections().map_err(iceoryx("updating notifier connections"))
     }
 }

@@ -39,19 +39,13 @@ impl RunName {
     pub fn new(name: &str) -> Result<Self, IpcError> {
         let reason = if name.is_empty() || name.len() > Self::MAX_LEN {
             Some("must be 1 to 20 characters long")
-        } else if !name
-            .bytes()
-            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == b'-')
-        {
+        } else if !name.bytes().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == b'-') {
             Some("may contain only a-z, 0-9 and '-'")
         } else {
             None
         };
         match reason {
-            Some(reason) => Err(IpcError::InvalidRunName {
-                name: name.to_owned(),
-                reason,
-            }),
+            Some(reason) => Err(IpcError::InvalidRunName { name: name.to_owned(), reason }),
             None => Ok(Self(name.to_owned())),
         }
     }
@@ -91,10 +85,7 @@ pub fn remove_run_files(run: &RunName) -> Result<(), IpcError> {
     let prefix = run.prefix();
     for entry in fs::read_dir(SHM_DIR).map_err(cleanup_error(SHM_DIR))? {
         let path = entry.map_err(cleanup_error(SHM_DIR))?.path();
-        if path
-            .file_name()
-            .is_some_and(|name| name.to_string_lossy().starts_with(&prefix))
-        {
+        if path.file_name().is_some_and(|name| name.to_string_lossy().starts_with(&prefix)) {
             ignore_missing(fs::remove_file(&path)).map_err(cleanup_error(&path))?;
         }
     }
@@ -127,10 +118,7 @@ mod tests {
         }
         let too_long = format!("{longest}x");
         for bad in ["", "Run", "a_b", "a/b", "a.b", "a b", "ä", &too_long] {
-            assert!(
-                matches!(RunName::new(bad), Err(IpcError::InvalidRunName { .. })),
-                "{bad:?} accepted"
-            );
+            assert!(matches!(RunName::new(bad), Err(IpcError::InvalidRunName { .. })), "{bad:?} accepted");
         }
     }
 

@@ -30,11 +30,6 @@ pub struct StackSettings {
 
 impl Default for StackSettings {
     fn default() -> Self {
-        Self {
-            max_publishers: 3,
-            max_subscribers: 5,
-            subscriber_buffer_size: 4,
-            history_size: 0,
-        }
+        Self { max_publishers: 3, max_subscribers: 5, subscriber_buffer_size: 4, history_size: 0 }
     }
 }

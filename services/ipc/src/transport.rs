@@ -55,10 +55,7 @@ impl Transport {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(iceoryx(format!("creating a node for run {run}")))?;
-        Ok(Self {
-            run: run.clone(),
-            node,
-        })
+        Ok(Self { run: run.clone(), node })
     }
 
     /// Creates the run's measurement, estimate, command and cycle channels with
@@ -92,17 +89,10 @@ impl Transport {
     /// longer holds its lock file; an unreaped zombie already counts as dead.
     pub fn cleanup_dead_nodes(&self) -> DeadNodes {
         let state = self.node.try_cleanup_dead_nodes();
-        DeadNodes {
-            cleaned: state.cleanups,
-            failed: state.failed_cleanups,
-        }
+        DeadNodes { cleaned: state.cleanups, failed: state.failed_cleanups }
     }
 
-    fn channel<T: Payload>(
-        &self,
-        settings: &StackSettings,
-        opening: Opening,
-    ) -> Result<Channel<T>, IpcError> {
+    fn channel<T: Payload>(&self, settings: &StackSettings, opening: Opening) -> Result<Channel<T>, IpcError> {
         Channel::open(&self.node, &self.run, settings, opening)
     }
 }
@@ -113,10 +103,7 @@ fn config(run: &RunName) -> Result<Config, IpcError> {
     let root = run.root_path();
     let root = root.to_str().expect("run root paths are ASCII");
     let mut config = Config::default();
-    config.global.prefix =
-        FileName::new(prefix.as_bytes()).map_err(iceoryx(format!("prefix {prefix:?}")))?;
-    config.global.set_root_path(
-        &Path::new(root.as_bytes()).map_err(iceoryx(format!("root path {root:?}")))?,
-    );
+    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(iceoryx(format!("prefix {prefix:?}")))?;
+    config.global.set_root_path(&Path::new(root.as_bytes()).map_err(iceoryx(format!("root path {root:?}")))?);
     Ok(config)
 }

@@ -3,9 +3,7 @@
 use core::time::Duration;
 use std::time::Instant;
 
-use iceoryx2::prelude::{
-    ipc, CallbackProgression, SignalHandlingMode, WaitSet, WaitSetAttachmentId, WaitSetBuilder,
-};
+use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSet, WaitSetAttachmentId, WaitSetBuilder};
 
 use crate::error::iceoryx;
 use crate::IpcError;

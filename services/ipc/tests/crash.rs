@@ -15,12 +15,8 @@ const TEST: &str = "a_killed_participant_is_cleaned_and_replaced";
 
 /// One publisher slot only: the replacement can publish only once the dead
 /// publisher's slot was freed.
-const SETTINGS: StackSettings = StackSettings {
-    max_publishers: 1,
-    max_subscribers: 5,
-    subscriber_buffer_size: 4,
-    history_size: 0,
-};
+const SETTINGS: StackSettings =
+    StackSettings { max_publishers: 1, max_subscribers: 5, subscriber_buffer_size: 4, history_size: 0 };
 
 /// The child: a simulator that publishes until it is killed (or, should the
 /// parent die first, gives up after a while).
@@ -67,19 +63,10 @@ fn a_killed_participant_is_cleaned_and_replaced() {
     assert!(!receive(&waiter, &mut inbox, 1).is_empty(), "child silent");
     child.kill().unwrap(); // SIGKILL
     wait_for_zombie(child.id());
-    eprintln!(
-        "files of the run with a dead node:\n{:#?}",
-        run_files(&guard.run)
-    );
+    eprintln!("files of the run with a dead node:\n{:#?}", run_files(&guard.run));
 
     // Dead already as an unreaped zombie: its node lock died with it.
-    assert_eq!(
-        supervisor.cleanup_dead_nodes(),
-        DeadNodes {
-            cleaned: 1,
-            failed: 0
-        }
-    );
+    assert_eq!(supervisor.cleanup_dead_nodes(), DeadNodes { cleaned: 1, failed: 0 });
     assert_eq!(child.wait().unwrap().signal(), Some(9));
 
     let replacement = Transport::new(&guard.run).unwrap();
@@ -90,10 +77,7 @@ fn a_killed_participant_is_cleaned_and_replaced() {
     assert!(got.iter().any(|m| m.header.seq == u64::MAX), "{got:?}");
 
     drop((measurements, replacement, inbox, services, supervisor));
-    eprintln!(
-        "files left by a run after a clean exit:\n{:#?}",
-        run_files(&guard.run)
-    );
+    eprintln!("files left by a run after a clean exit:\n{:#?}", run_files(&guard.run));
     remove_run_files(&guard.run).unwrap();
     assert_eq!(run_files(&guard.run), Vec::<String>::new());
 }

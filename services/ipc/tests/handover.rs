@@ -11,10 +11,7 @@ use iceoryx2::port::publisher::PublisherCreateError;
 #[test]
 fn two_estimate_publishers_reach_the_subscriber_and_a_third_is_refused() {
     let guard = RunGuard::new("handover");
-    let settings = StackSettings {
-        max_publishers: 2,
-        ..StackSettings::default()
-    };
+    let settings = StackSettings { max_publishers: 2, ..StackSettings::default() };
     let supervisor = Transport::new(&guard.run).unwrap();
     let _services = supervisor.create_services(&settings).unwrap();
 
@@ -36,15 +33,11 @@ fn two_estimate_publishers_reach_the_subscriber_and_a_third_is_refused() {
     );
 
     for seq in 10..13 {
-        old.send(|e| (e.header.seq, e.header.generation) = (seq, 1))
-            .unwrap();
-        new.send(|e| (e.header.seq, e.header.generation) = (seq, 2))
-            .unwrap();
+        old.send(|e| (e.header.seq, e.header.generation) = (seq, 1)).unwrap();
+        new.send(|e| (e.header.seq, e.header.generation) = (seq, 2)).unwrap();
     }
-    let mut got: Vec<_> = receive(&waiter, &mut estimates, 6)
-        .iter()
-        .map(|e| (e.header.generation, e.header.seq))
-        .collect();
+    let mut got: Vec<_> =
+        receive(&waiter, &mut estimates, 6).iter().map(|e| (e.header.generation, e.header.seq)).collect();
     // Each publisher has its own queue: the order across them is arbitrary.
     got.sort();
     assert_eq!(got, [(1, 10), (1, 11), (1, 12), (2, 10), (2, 11), (2, 12)]);

@@ -9,23 +9,13 @@ use eddy_shared_types::Measurement;
 #[test]
 fn two_runs_do_not_see_each_others_samples() {
     // One run name of the longest allowed length, to show its paths fit.
-    let (a, b) = (
-        RunGuard::new("iso-a"),
-        RunGuard::padded("iso-b", RunName::MAX_LEN),
-    );
+    let (a, b) = (RunGuard::new("iso-a"), RunGuard::padded("iso-b", RunName::MAX_LEN));
     let settings = StackSettings::default();
-    let (ta, tb) = (
-        Transport::new(&a.run).unwrap(),
-        Transport::new(&b.run).unwrap(),
-    );
-    let (mut out_a, mut out_b) = (
-        ta.outbox::<Measurement>(&settings).unwrap(),
-        tb.outbox::<Measurement>(&settings).unwrap(),
-    );
-    let (mut in_a, mut in_b) = (
-        ta.inbox::<Measurement>(&settings).unwrap(),
-        tb.inbox::<Measurement>(&settings).unwrap(),
-    );
+    let (ta, tb) = (Transport::new(&a.run).unwrap(), Transport::new(&b.run).unwrap());
+    let (mut out_a, mut out_b) =
+        (ta.outbox::<Measurement>(&settings).unwrap(), tb.outbox::<Measurement>(&settings).unwrap());
+    let (mut in_a, mut in_b) =
+        (ta.inbox::<Measurement>(&settings).unwrap(), tb.inbox::<Measurement>(&settings).unwrap());
     let waiter = Waiter::new().unwrap();
 
     out_a.send(|m| m.header.seq = 1).unwrap();

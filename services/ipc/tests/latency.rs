@@ -22,9 +22,7 @@ const PERIOD: Duration = Duration::from_millis(1);
 /// The child: stamps and sends `2 * SAMPLES` measurements, one per period.
 fn publisher(run: &RunName) {
     let transport = Transport::new(run).unwrap();
-    let mut outbox = transport
-        .outbox::<Measurement>(&StackSettings::default())
-        .unwrap();
+    let mut outbox = transport.outbox::<Measurement>(&StackSettings::default()).unwrap();
     child_ready();
     for seq in 0..2 * SAMPLES {
         thread::sleep(PERIOD);
@@ -76,9 +74,7 @@ fn one_hop_latency() {
     }
     let guard = RunGuard::new("latency");
     let transport = Transport::new(&guard.run).unwrap();
-    let mut inbox = transport
-        .inbox::<Measurement>(&StackSettings::default())
-        .unwrap();
+    let mut inbox = transport.inbox::<Measurement>(&StackSettings::default()).unwrap();
     let waiter = Waiter::new().unwrap();
     let mut child = spawn_child("one_hop_latency", "publisher", &guard.run);
 

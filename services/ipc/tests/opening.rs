@@ -13,9 +13,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 
 /// What opening a service with the wrong type fails with.
 const INCOMPATIBLE: PublishSubscribeOpenOrCreateError =
-    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-        PublishSubscribeOpenError::IncompatibleTypes,
-    );
+    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(PublishSubscribeOpenError::IncompatibleTypes);
 
 /// An `Estimate` of another size that kept the type name.
 #[repr(C)]
@@ -61,35 +59,21 @@ fn settings_are_minimum_requirements_when_opening() {
     let _services = supervisor.create_services(&created).unwrap();
     let transport = Transport::new(&guard.run).unwrap();
 
-    let less = StackSettings {
-        max_publishers: 1,
-        max_subscribers: 1,
-        subscriber_buffer_size: 1,
-        history_size: 0,
-    };
+    let less = StackSettings { max_publishers: 1, max_subscribers: 1, subscriber_buffer_size: 1, history_size: 0 };
     transport.inbox::<Estimate>(&less).unwrap();
 
-    let more_publishers = StackSettings {
-        max_publishers: created.max_publishers + 1,
-        ..created
-    };
+    let more_publishers = StackSettings { max_publishers: created.max_publishers + 1, ..created };
     let err = transport.inbox::<Estimate>(&more_publishers).unwrap_err();
     assert_eq!(
         err.cause::<PublishSubscribeOpenOrCreateError>(),
-        Some(
-            &PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                PublishSubscribeOpenError::DoesNotSupportRequestedAmountOfPublishers
-            )
-        ),
+        Some(&PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+            PublishSubscribeOpenError::DoesNotSupportRequestedAmountOfPublishers
+        )),
         "{err}"
     );
 
     let err = supervisor.create_services(&created).unwrap_err();
-    assert_eq!(
-        err.cause::<PublishSubscribeCreateError>(),
-        Some(&PublishSubscribeCreateError::AlreadyExists),
-        "{err}"
-    );
+    assert_eq!(err.cause::<PublishSubscribeCreateError>(), Some(&PublishSubscribeCreateError::AlreadyExists), "{err}");
 }
 
 #[test]

@@ -76,18 +76,12 @@ fn measurement_and_command_round_trip_intact() {
     let (ready_tx, ready_rx) = mpsc::channel();
     let run = guard.run.clone();
     let mpc = thread::spawn(move || mpc(run, ready_tx));
-    ready_rx
-        .recv()
-        .expect("MPC thread failed before it was ready");
+    ready_rx.recv().expect("MPC thread failed before it was ready");
 
     for k in 0..CYCLES {
         measurements.send(|m| fill_measurement(k, m)).unwrap();
         let sent = expected(|m| fill_measurement(k, m));
-        assert_eq!(
-            receive(&waiter, &mut commands, 1),
-            [expected(|c| fill_command(&sent, c))],
-            "cycle {k}"
-        );
+        assert_eq!(receive(&waiter, &mut commands, 1), [expected(|c| fill_command(&sent, c))], "cycle {k}");
     }
     mpc.join().unwrap();
 }

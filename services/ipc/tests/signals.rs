@@ -18,10 +18,7 @@ use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
 /// The `SigCgt` mask of /proc/self/status: the signals with a handler.
 fn caught_signals() -> u64 {
     let status = fs::read_to_string("/proc/self/status").unwrap();
-    let mask = status
-        .lines()
-        .find_map(|l| l.strip_prefix("SigCgt:"))
-        .expect("SigCgt in /proc/self/status");
+    let mask = status.lines().find_map(|l| l.strip_prefix("SigCgt:")).expect("SigCgt in /proc/self/status");
     u64::from_str_radix(mask.trim(), 16).unwrap()
 }
 
@@ -62,9 +59,7 @@ fn signals_stay_with_the_process() {
     // does install handlers, on its first wait.
     let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
     let _attached = waitset.attach_notification(inbox.listener()).unwrap();
-    waitset
-        .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO)
-        .unwrap();
+    waitset.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::ZERO).unwrap();
     let added = caught_signals() & !before;
     for signal in [libc::SIGINT, libc::SIGTERM] {
         assert_ne!(added & (1 << (signal - 1)), 0, "signal {signal} not caught");

@@ -30,9 +30,7 @@ fn wakes_on_a_send(mode: WaitMode) {
     let (done_tx, done_rx) = mpsc::channel::<()>();
     let sender = thread::spawn(move || {
         let transport = Transport::new(&run).unwrap();
-        let mut outbox = transport
-            .outbox::<Command>(&StackSettings::default())
-            .unwrap();
+        let mut outbox = transport.outbox::<Command>(&StackSettings::default()).unwrap();
         thread::sleep(Duration::from_millis(50)); // let the main thread block first
         outbox.send(|c| c.header.seq = 42).unwrap();
         // Stay connected until the sample was read: a publisher that is gone
@@ -87,8 +85,5 @@ fn times_out_and_wakes_once(mode: WaitMode) {
     }
     assert_eq!((wake_ups, received), (1, 3), "{mode:?}");
     let most = WINDOW.as_millis() / TIMEOUT.as_millis() + 1;
-    assert!(
-        timeouts <= most,
-        "{timeouts} timeouts in {WINDOW:?} ({mode:?}): returning early"
-    );
+    assert!(timeouts <= most, "{timeouts} timeouts in {WINDOW:?} ({mode:?}): returning early");
 }

@@ -44,12 +44,7 @@ pub struct ActuatorLimits {
 
 impl Default for ActuatorLimits {
     fn default() -> Self {
-        Self {
-            thrust_max: 200.0,
-            fin_max: 20f64.to_radians(),
-            fin_rate_max: 5f64.to_radians(),
-            thrust_lag_s: None,
-        }
+        Self { thrust_max: 200.0, fin_max: 20f64.to_radians(), fin_rate_max: 5f64.to_radians(), thrust_lag_s: None }
     }
 }
 
@@ -226,8 +221,16 @@ mod tests {
                         let d_start = (at(bump(start, h), command) - at(bump(start, -h), command)) / (2.0 * h);
                         let d_command = (at(start, bump(command, h)) - at(start, bump(command, -h))) / (2.0 * h);
                         let what = format!("lag {lag:?}, {command:?}, tau {tau}, actuator {a}");
-                        assert!((d_start - slopes.wrt_start[a]).abs() < 1e-6, "{what}: start {d_start} vs {}", slopes.wrt_start[a]);
-                        assert!((d_command - slopes.wrt_command[a]).abs() < 1e-6, "{what}: command {d_command} vs {}", slopes.wrt_command[a]);
+                        assert!(
+                            (d_start - slopes.wrt_start[a]).abs() < 1e-6,
+                            "{what}: start {d_start} vs {}",
+                            slopes.wrt_start[a]
+                        );
+                        assert!(
+                            (d_command - slopes.wrt_command[a]).abs() < 1e-6,
+                            "{what}: command {d_command} vs {}",
+                            slopes.wrt_command[a]
+                        );
                     }
                 }
             }

@@ -48,9 +48,7 @@ impl Remus100 {
     pub fn new(params: Remus100Params) -> Self {
         let added_mass = added_mass_matrix(&params);
         let mass_matrix = rigid_body_mass_matrix(&params) + added_mass;
-        let mass_inv = mass_matrix
-            .try_inverse()
-            .expect("the REMUS 100 mass matrix is positive definite");
+        let mass_inv = mass_matrix.try_inverse().expect("the REMUS 100 mass matrix is positive definite");
         Self { params, mass_matrix, mass_inv, added_mass }
     }
 
@@ -97,17 +95,36 @@ impl Remus100 {
         let (ds, dr) = (act.delta_s, act.delta_r);
         let uu = u * u;
         Vector6::new(
-            c.x_uu * u * u.abs() + c.x_wq * w * q + c.x_qq * q * q + c.x_vr * v * r + c.x_rr * r * r
-                + act.thrust,
-            c.y_vv * v * v.abs() + c.y_rr * r * r.abs() + c.y_uv * u * v + c.y_ur * u * r
-                + c.y_wp * w * p + c.y_pq * p * q + c.y_uudr * uu * dr,
-            c.z_ww * w * w.abs() + c.z_qq * q * q.abs() + c.z_uw * u * w + c.z_uq * u * q
-                + c.z_vp * v * p + c.z_rp * r * p + c.z_uuds * uu * ds,
+            c.x_uu * u * u.abs() + c.x_wq * w * q + c.x_qq * q * q + c.x_vr * v * r + c.x_rr * r * r + act.thrust,
+            c.y_vv * v * v.abs()
+                + c.y_rr * r * r.abs()
+                + c.y_uv * u * v
+                + c.y_ur * u * r
+                + c.y_wp * w * p
+                + c.y_pq * p * q
+                + c.y_uudr * uu * dr,
+            c.z_ww * w * w.abs()
+                + c.z_qq * q * q.abs()
+                + c.z_uw * u * w
+                + c.z_uq * u * q
+                + c.z_vp * v * p
+                + c.z_rp * r * p
+                + c.z_uuds * uu * ds,
             c.k_pp * p * p.abs() + c.k_prop(act.thrust),
-            c.m_ww * w * w.abs() + c.m_qq * q * q.abs() + c.m_uw * u * w + c.m_uq * u * q
-                + c.m_vp * v * p + c.m_rp * r * p + c.m_uuds * uu * ds,
-            c.n_vv * v * v.abs() + c.n_rr * r * r.abs() + c.n_uv * u * v + c.n_ur * u * r
-                + c.n_wp * w * p + c.n_pq * p * q + c.n_uudr * uu * dr,
+            c.m_ww * w * w.abs()
+                + c.m_qq * q * q.abs()
+                + c.m_uw * u * w
+                + c.m_uq * u * q
+                + c.m_vp * v * p
+                + c.m_rp * r * p
+                + c.m_uuds * uu * ds,
+            c.n_vv * v * v.abs()
+                + c.n_rr * r * r.abs()
+                + c.n_uv * u * v
+                + c.n_ur * u * r
+                + c.n_wp * w * p
+                + c.n_pq * p * q
+                + c.n_uudr * uu * dr,
         )
     }
 

@@ -54,7 +54,17 @@ impl QpData {
         let nz = moves.n_vars();
         let n = nz + N_SOFT;
         let m = 4 * nz + 3 * N_SOFT;
-        let mut data = Self { n, m, nz, p: vec![0.0; n * n], q: vec![0.0; n], a: vec![0.0; m * n], b: vec![0.0; m], diagonal: vec![0.0; nz], weighted: vec![0.0; nz * N_ERR * moves.start(moves.n_moves())] };
+        let mut data = Self {
+            n,
+            m,
+            nz,
+            p: vec![0.0; n * n],
+            q: vec![0.0; n],
+            a: vec![0.0; m * n],
+            b: vec![0.0; m],
+            diagonal: vec![0.0; nz],
+            weighted: vec![0.0; nz * N_ERR * moves.start(moves.n_moves())],
+        };
         data.set_constant_rows();
         data
     }
@@ -88,9 +98,7 @@ impl QpData {
         let (n, nz) = (self.n, self.nz);
         let p = (0..n * n).map(|e| (e / n <= e % n && e % n < nz) || e / n == e % n).collect();
         let soft_rows = 4 * nz..4 * nz + 2 * N_SOFT;
-        let a = (0..self.m * n)
-            .map(|e| self.a[e] != 0.0 || (soft_rows.contains(&(e / n)) && e % n < nz))
-            .collect();
+        let a = (0..self.m * n).map(|e| self.a[e] != 0.0 || (soft_rows.contains(&(e / n)) && e % n < nz)).collect();
         (p, a)
     }
 
@@ -112,7 +120,8 @@ impl QpData {
                 *o = w.tracking[r % N_ERR] * g;
             }
         }
-        let dot = |x: &[f64], y: &[f64], from: usize| -> f64 { x[from..].iter().zip(&y[from..]).map(|(a, b)| a * b).sum() };
+        let dot =
+            |x: &[f64], y: &[f64], from: usize| -> f64 { x[from..].iter().zip(&y[from..]).map(|(a, b)| a * b).sum() };
         for k in 0..nz {
             let wk = &self.weighted[k * rows..(k + 1) * rows];
             for l in k..nz {

@@ -251,7 +251,12 @@ pub struct MpcConfigError {
     pub range: &'static str,
 }
 
-fn check(field: &'static str, ok: bool, value: impl std::fmt::Debug, range: &'static str) -> Result<(), MpcConfigError> {
+fn check(
+    field: &'static str,
+    ok: bool,
+    value: impl std::fmt::Debug,
+    range: &'static str,
+) -> Result<(), MpcConfigError> {
     if ok {
         Ok(())
     } else {
@@ -304,7 +309,12 @@ impl MpcConfig {
         check("linearise_substeps", (1..=self.pred_substeps).contains(&lin), lin, "1 to pred_substeps")?;
         self.validate_moves()?;
         let columns = 3 * self.n_c;
-        check("linearise_threads", (1..=columns).contains(&self.linearise_threads), self.linearise_threads, "1 to 3 n_c")?;
+        check(
+            "linearise_threads",
+            (1..=columns).contains(&self.linearise_threads),
+            self.linearise_threads,
+            "1 to 3 n_c",
+        )?;
         check("q_eta", self.q_eta.iter().all(|&q| non_negative(q)), self.q_eta, "finite and >= 0")?;
         self.validate_weights()?;
         self.validate_soft()?;

@@ -31,7 +31,11 @@ pub(crate) struct Weights {
 
 pub(crate) fn wrap_angle(a: f64) -> f64 {
     let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    if w == -std::f64::consts::PI { std::f64::consts::PI } else { w }
+    if w == -std::f64::consts::PI {
+        std::f64::consts::PI
+    } else {
+        w
+    }
 }
 
 /// What a trajectory's errors are measured from, besides the reference.
@@ -45,7 +49,13 @@ pub(crate) struct Origin {
 
 /// Tracking errors of the steps after `from` into `out` (row i: the state after step i + 1
 /// against `reference[i]`).
-pub(crate) fn tracking_errors(traj: &Trajectory, origin: &Origin, reference: &[RefPoint], from: usize, out: &mut [f64]) {
+pub(crate) fn tracking_errors(
+    traj: &Trajectory,
+    origin: &Origin,
+    reference: &[RefPoint],
+    from: usize,
+    out: &mut [f64],
+) {
     for (i, r) in reference.iter().enumerate().skip(from) {
         let x = &traj.states[i + 1];
         let e = &mut out[N_ERR * i..N_ERR * (i + 1)];
@@ -69,7 +79,15 @@ pub(crate) fn tracking_errors(traj: &Trajectory, origin: &Origin, reference: &[R
 /// Row block `i` of ∂err/∂z (column-major, `rows` per column) from ∂x/∂z of the state `x` after
 /// step i + 1: the derivatives of [`tracking_errors`]'s components (the wrap has slope 1, the
 /// velocity through the water turns with the attitude). Columns from `n` on are zero.
-pub(crate) fn tracking_error_jacobian(x: &State, origin: &Origin, r: &RefPoint, sens: &StateSensitivity, n: usize, i: usize, jac: &mut [f64]) {
+pub(crate) fn tracking_error_jacobian(
+    x: &State,
+    origin: &Origin,
+    r: &RefPoint,
+    sens: &StateSensitivity,
+    n: usize,
+    i: usize,
+    jac: &mut [f64],
+) {
     let rows = jac.len() / sens.len();
     let (s, c) = r.path_angle.sin_cos();
     let turn = Attitude::of(&x.eta).body_vector_jacobian(&origin.current);
@@ -109,7 +127,8 @@ pub(crate) fn extremes(err: &[f64], c: usize) -> (usize, usize) {
 /// J of Eq. (12) plus the slack penalties: Σ_i ‖e_i‖²_W + Σ_j ‖z_j‖²_R + Σ_t (l1 s_t + l2 s_t²),
 /// s_t the largest violation of soft limit t over the horizon as a fraction of its bound.
 pub(crate) fn merit(err: &[f64], z: &[f64], w: &Weights, soft: &SoftLimits) -> f64 {
-    let tracking: f64 = err.chunks_exact(N_ERR).map(|e| e.iter().zip(&w.tracking).map(|(x, q)| q * x * x).sum::<f64>()).sum();
+    let tracking: f64 =
+        err.chunks_exact(N_ERR).map(|e| e.iter().zip(&w.tracking).map(|(x, q)| q * x * x).sum::<f64>()).sum();
     let effort: f64 = z.iter().enumerate().map(|(k, x)| w.effort[k % 3] * x * x).sum();
     let penalty: f64 = SOFT_COMPONENT
         .iter()

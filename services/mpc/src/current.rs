@@ -45,8 +45,8 @@ mod lag;
 use eddy_model::{Actuators, Remus100, State};
 use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3x4, Matrix4, Vector2, Vector3, Vector4, Vector6};
 
-pub use lag::ObserverResponse;
 use lag::Lag;
+pub use lag::ObserverResponse;
 
 /// Forward-difference step of the Jacobian (m/s).
 const FD_STEP: f64 = 1e-4;
@@ -230,7 +230,7 @@ fn clamp_norm(v: Vector2<f64>, max: f64) -> Vector2<f64> {
 mod tests {
     use super::*;
     use eddy_model::Remus100Params;
-use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
+    use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Distribution, Normal};
@@ -289,7 +289,13 @@ use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
         let plant = plant_in(&current, 0.3, 2.2, 0.0);
         let all = estimates(&plant, &current, 1200);
         let error = |k: usize| (all[k] - truth).norm();
-        println!("error after 1 s {:.3}, 5 s {:.3}, 20 s {:.4}, 60 s {:.5} m/s", error(19), error(99), error(399), error(1199));
+        println!(
+            "error after 1 s {:.3}, 5 s {:.3}, 20 s {:.4}, 60 s {:.5} m/s",
+            error(19),
+            error(99),
+            error(399),
+            error(1199)
+        );
         assert!(error(99) < 0.5, "after 5 s: {}", error(99));
         assert!(error(399) < 0.2, "after 20 s: {}", error(399));
         assert!(error(1199) < 0.01, "after 60 s: {}", error(1199));
@@ -322,7 +328,11 @@ use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
             let v = est.update(&x, &Actuators::default(), &explained);
             let extrapolated = held + rate * 0.05 * (k + 1) as f64;
             assert!((v - extrapolated).norm() < 1e-3, "cycle {k}, drifting: {v:?}, extrapolated {extrapolated:?}");
-            assert!(est.sigma().max() <= config.initial_sigma * (1.0 + 1e-12), "cycle {k}: σ {:?} beyond the prior", est.sigma());
+            assert!(
+                est.sigma().max() <= config.initial_sigma * (1.0 + 1e-12),
+                "cycle {k}: σ {:?} beyond the prior",
+                est.sigma()
+            );
         }
         assert!(est.sigma().min() > 0.9 * config.initial_sigma, "σ after 60 s unseen: {:?}", est.sigma());
     }
@@ -365,7 +375,11 @@ use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
         let mut last = est.estimate();
         for k in 0..2000 {
             let noise = Vector6::from_fn(|i, _| 1e-3 * (((k * 7 + i * 3) % 5) as f64 - 2.0));
-            let (x, act) = if (k / 100) % 2 == 0 { (&at_rest, Actuators::default()) } else { (moving.state(), moving.actuators()) };
+            let (x, act) = if (k / 100) % 2 == 0 {
+                (&at_rest, Actuators::default())
+            } else {
+                (moving.state(), moving.actuators())
+            };
             let v = est.update(x, &act, &noise);
             assert!(v.norm() < 0.05, "cycle {k}: {v:?}");
             assert!((v - last).norm() < 0.01, "jump of {} m/s at cycle {k}", (v - last).norm());

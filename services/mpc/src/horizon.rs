@@ -104,7 +104,14 @@ impl<'a> Problem<'a> {
     /// when that is coarser than the cost's and its trajectory stays within
     /// [`COARSE_TOLERANCE`] of `base`'s, on the cost's grid otherwise. `coarse` and `scratch` are
     /// overwritten.
-    pub(crate) fn linearise(&self, base: &Candidate, coarse: &mut Candidate, scratch: &mut [Candidate], sens: &mut Sensitivities, jac: &mut [f64]) {
+    pub(crate) fn linearise(
+        &self,
+        base: &Candidate,
+        coarse: &mut Candidate,
+        scratch: &mut [Candidate],
+        sens: &mut Sensitivities,
+        jac: &mut [f64],
+    ) {
         match self.jacobian {
             Jacobian::Analytic => self.analytic_jacobian(base, coarse, sens, jac),
             Jacobian::FiniteDifferences => self.finite_differences(base, coarse, scratch, jac),
@@ -173,12 +180,22 @@ impl<'a> Problem<'a> {
         }
         coarse.z.copy_from_slice(&base.z);
         self.simulate(coarse, substeps);
-        if agrees(coarse, base) { (coarse, substeps) } else { (base, fine) }
+        if agrees(coarse, base) {
+            (coarse, substeps)
+        } else {
+            (base, fine)
+        }
     }
 
     /// The columns `k` of ∂err/∂z; `scratch` is overwritten. The step points toward z = 0, away
     /// from the slew limit's kink.
-    fn jacobian_columns<'c>(&self, base: &Candidate, substeps: u32, scratch: &mut Candidate, columns: impl IntoIterator<Item = (usize, &'c mut [f64])>) {
+    fn jacobian_columns<'c>(
+        &self,
+        base: &Candidate,
+        substeps: u32,
+        scratch: &mut Candidate,
+        columns: impl IntoIterator<Item = (usize, &'c mut [f64])>,
+    ) {
         for (k, col) in columns {
             let (j, a) = (k / 3, k % 3);
             let from = self.moves.start(j);
@@ -190,7 +207,8 @@ impl<'a> Problem<'a> {
                 *cmd = Actuators::from_array(v);
             }
             scratch.traj.copy_prefix(&base.traj, from);
-            self.predictor.simulate(&mut scratch.traj, from, substeps, &scratch.commands, |i| self.moves.move_of_step(i));
+            self.predictor
+                .simulate(&mut scratch.traj, from, substeps, &scratch.commands, |i| self.moves.move_of_step(i));
             tracking_errors(&scratch.traj, &self.origin, self.reference, from, &mut scratch.err);
             col[..N_ERR * from].fill(0.0);
             for (r, g) in col.iter_mut().enumerate().skip(N_ERR * from) {
@@ -234,19 +252,26 @@ mod tests {
     /// ∂err/∂z of a turning, diving plan in a 1 m/s cross-current, linearised on `substeps` by
     /// `method`, with the default prediction.
     fn jacobian(substeps: u32, method: Jacobian) -> Vec<f64> {
-        jacobian_of(MpcConfig { linearise_substeps: substeps, jacobian: method, ..MpcConfig::default() }, &Vector6::zeros())
+        jacobian_of(
+            MpcConfig { linearise_substeps: substeps, jacobian: method, ..MpcConfig::default() },
+            &Vector6::zeros(),
+        )
     }
 
     /// The same for `config`, the observer's disturbance being `d_hat`.
     fn jacobian_of(config: MpcConfig, d_hat: &Vector6<f64>) -> Vec<f64> {
         let current = Vector3::new(0.0, 1.0, 0.0);
-        let x0 = State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.5, 0.0, 0.0, 0.0, 0.0, 0.0) };
+        let x0 =
+            State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.5, 0.0, 0.0, 0.0, 0.0, 0.0) };
         let a0 = Actuators::new(4.0, 0.0, 0.0);
         let mut predictor = Predictor::new(Remus100::new(Remus100Params::default()), &config);
         predictor.set_disturbance(d_hat, &current, &x0, &a0);
         let moves = Moves::new(&config);
         let reference: Vec<RefPoint> = (1..=config.n_p)
-            .map(|i| RefPoint { eta_ref: Vector6::new(0.3 * i as f64, 0.0, 50.0, 0.0, 0.0, 0.0), ..RefPoint::default() })
+            .map(|i| RefPoint {
+                eta_ref: Vector6::new(0.3 * i as f64, 0.0, 50.0, 0.0, 0.0, 0.0),
+                ..RefPoint::default()
+            })
             .collect();
         let input = MpcInput { x_hat: x0, d_hat: *d_hat, current, actuators: a0, reference: &reference };
         let weights = Weights { tracking: [1.0; N_ERR], effort: [1.0; 3] };
@@ -289,8 +314,16 @@ mod tests {
     #[test]
     fn analytic_jacobian_of_the_earth_frame_disturbance_matches_finite_differences() {
         let d_hat = Vector6::new(0.3, -0.8, 0.1, 0.5, -0.2, 0.3);
-        let config = |jacobian| MpcConfig { prediction: Prediction::LumpedDisturbance, disturbance_frame: DisturbanceFrame::Earth, jacobian, ..MpcConfig::default() };
-        let (worst, scale) = difference(&jacobian_of(config(Jacobian::Analytic), &d_hat), &jacobian_of(config(Jacobian::FiniteDifferences), &d_hat));
+        let config = |jacobian| MpcConfig {
+            prediction: Prediction::LumpedDisturbance,
+            disturbance_frame: DisturbanceFrame::Earth,
+            jacobian,
+            ..MpcConfig::default()
+        };
+        let (worst, scale) = difference(
+            &jacobian_of(config(Jacobian::Analytic), &d_hat),
+            &jacobian_of(config(Jacobian::FiniteDifferences), &d_hat),
+        );
         assert!(worst < 1e-5 * scale, "differs by {worst} (largest entry {scale})");
     }
 

@@ -203,7 +203,7 @@ fn rk4_combine(x: &State, k: &[State; 4], h: f64) -> State {
 mod tests {
     use super::*;
     use eddy_model::Remus100Params;
-use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
+    use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
 
     /// Largest position error over the horizon of `config` against the same prediction with
     /// 50 sub-steps, for a vehicle heading north and drifting east with a `drift` m/s
@@ -211,7 +211,10 @@ use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
     /// (ρ ≈ 40 |v| s⁻¹); the current-aware one is given the true current.
     fn worst_error(config: &MpcConfig, drift: f64) -> f64 {
         let current = ConstantCurrent { speed: drift, direction: std::f64::consts::FRAC_PI_2 };
-        let start = State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.5, drift, 0.0, 0.0, 0.0, 0.0) };
+        let start = State {
+            eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, 0.0),
+            nu: Vector6::new(1.5, drift, 0.0, 0.0, 0.0, 0.0),
+        };
         let cruise = Actuators::new(4.0, 0.05, -0.02);
         let plant = Plant::new(Remus100Params::default(), PlantConfig::default(), start).with_actuators(cruise);
         let nominal = Remus100::new(Remus100Params::default());
@@ -241,7 +244,10 @@ use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
                 let config = MpcConfig { disturbance_frame: frame, ..config.clone() };
                 for drift in [0.5, 1.0, 1.5, 2.0] {
                     let e = worst_error(&config, drift);
-                    let what = format!("{:?}, pred_dt {} x {} sub-steps, {frame:?}, drift {drift}", config.prediction, config.pred_dt, config.pred_substeps);
+                    let what = format!(
+                        "{:?}, pred_dt {} x {} sub-steps, {frame:?}, drift {drift}",
+                        config.prediction, config.pred_dt, config.pred_substeps
+                    );
                     assert!(e < 1e-3, "{what}: {e} m");
                 }
             }

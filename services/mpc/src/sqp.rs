@@ -174,7 +174,16 @@ impl Mpc {
         self.store_plan(&u0);
         let command = self.config.limits.clamp(self.plan_commands[0], input.actuators);
         self.cold_starts += u64::from(cold_start);
-        MpcOutput { command, status, sqp_iterations: iterations, cold_start, q_v, r_weight, cost: self.current.cost, times }
+        MpcOutput {
+            command,
+            status,
+            sqp_iterations: iterations,
+            cold_start,
+            q_v,
+            r_weight,
+            cost: self.current.cost,
+            times,
+        }
     }
 
     fn start_from_shifted_plan(&mut self, u0: &[f64; 3]) {

@@ -36,14 +36,7 @@ pub struct AdaptiveWeights {
 impl Default for AdaptiveWeights {
     /// Table 2: q0 = 50, q_min = 10, r0 = 600, ρ = 400, λ = γ = 0.8 for every DOF.
     fn default() -> Self {
-        Self {
-            q0: [50.0; 6],
-            q_min: [10.0; 6],
-            lambda: [0.8; 6],
-            r0: [600.0; 3],
-            rho: [400.0; 3],
-            gamma: [0.8; 3],
-        }
+        Self { q0: [50.0; 6], q_min: [10.0; 6], lambda: [0.8; 6], r0: [600.0; 3], rho: [400.0; 3], gamma: [0.8; 3] }
     }
 }
 

@@ -3,8 +3,8 @@
 
 mod common;
 
-use eddy_mpc::{Mpc, MpcConfig, MpcInput, MpcStatus, RefPoint, SqpMode};
 use eddy_model::{Actuators, State};
+use eddy_mpc::{Mpc, MpcConfig, MpcInput, MpcStatus, RefPoint, SqpMode};
 use nalgebra::{Vector3, Vector6};
 
 /// A small deterministic generator (xorshift64*), uniform in [lo, hi).
@@ -74,13 +74,22 @@ fn check_random_cycles(config: MpcConfig, seed: u64) {
     for case in 0..8 {
         let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
         let l = &config.limits;
-        let mut standing =
-            Actuators::new(rng.uniform(0.0, l.thrust_max), rng.uniform(-l.fin_max, l.fin_max), rng.uniform(-l.fin_max, l.fin_max));
+        let mut standing = Actuators::new(
+            rng.uniform(0.0, l.thrust_max),
+            rng.uniform(-l.fin_max, l.fin_max),
+            rng.uniform(-l.fin_max, l.fin_max),
+        );
         for cycle in 0..12 {
             let x_hat = random_state(&mut rng);
             let d_hat = rng.vector([3.0, 3.0, 1.0, 0.5, 0.5, 2.0]);
             let reference = random_reference(&mut rng, &x_hat, &config);
-            let out = mpc.solve(&MpcInput { x_hat, d_hat, current: Vector3::zeros(), actuators: standing, reference: &reference });
+            let out = mpc.solve(&MpcInput {
+                x_hat,
+                d_hat,
+                current: Vector3::zeros(),
+                actuators: standing,
+                reference: &reference,
+            });
             let context = format!("seed {seed} case {case} cycle {cycle} ({:?})", out.status);
             assert_feasible(&config, mpc.plan(), standing, &context);
             assert_eq!(out.command, mpc.plan()[0], "{context}");
@@ -106,7 +115,13 @@ fn invalid_input_falls_back_to_the_shifted_plan() {
     let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
     let plant = common::plant_on_line();
     let reference = common::line_reference(plant.state(), &config);
-    let good = MpcInput { x_hat: *plant.state(), d_hat: Vector6::zeros(), current: Vector3::zeros(), actuators: plant.actuators(), reference: &reference };
+    let good = MpcInput {
+        x_hat: *plant.state(),
+        d_hat: Vector6::zeros(),
+        current: Vector3::zeros(),
+        actuators: plant.actuators(),
+        reference: &reference,
+    };
     let first = mpc.solve(&good);
     assert_ne!(first.status, MpcStatus::Failed);
     assert_eq!(mpc.failures(), 0);
@@ -137,7 +152,13 @@ fn an_exhausted_time_budget_ends_the_cycle_with_a_feasible_plan() {
         let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
         let plant = common::plant_on_line();
         let reference = common::line_reference(plant.state(), &config);
-        let input = MpcInput { x_hat: *plant.state(), d_hat: Vector6::zeros(), current: Vector3::zeros(), actuators: plant.actuators(), reference: &reference };
+        let input = MpcInput {
+            x_hat: *plant.state(),
+            d_hat: Vector6::zeros(),
+            current: Vector3::zeros(),
+            actuators: plant.actuators(),
+            reference: &reference,
+        };
         for cycle in 0..3 {
             let out = mpc.solve(&input);
             assert_eq!(out.status, MpcStatus::TimeBudget, "{mode:?} cycle {cycle}");

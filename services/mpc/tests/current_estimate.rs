@@ -3,10 +3,10 @@
 //! d̂ with the model now reads every turn as a change of the current; filtering the model's
 //! side through the observer's response removes that.
 
-use eddy_mpc::{CurrentEstimation, CurrentEstimator, ObserverResponse};
-use eddy_observer::{NominalModel, Observer, ObserverConfig, ObserverInput, ObserverKind};
 use eddy_model::kinematics::rotation;
 use eddy_model::{Actuators, Remus100Params, State};
+use eddy_mpc::{CurrentEstimation, CurrentEstimator, ObserverResponse};
+use eddy_observer::{NominalModel, Observer, ObserverConfig, ObserverInput, ObserverKind};
 use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig};
 use nalgebra::{Vector3, Vector6};
 
@@ -22,7 +22,10 @@ fn rms_error(response: Option<ObserverResponse>) -> f64 {
     let v_c = current.velocity(&Vector3::zeros(), 0.0);
     let psi = 0.3;
     let nu_c = rotation(0.0, 0.0, psi).transpose() * v_c;
-    let start = State { eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, psi), nu: Vector6::new(2.0 + nu_c[0], nu_c[1], 0.0, 0.0, 0.0, 0.0) };
+    let start = State {
+        eta: Vector6::new(0.0, 0.0, 50.0, 0.0, 0.0, psi),
+        nu: Vector6::new(2.0 + nu_c[0], nu_c[1], 0.0, 0.0, 0.0, 0.0),
+    };
     let mut plant = Plant::new(Remus100Params::default(), PlantConfig::default(), start);
     let config = ObserverConfig { kind: ObserverKind::Leso, ..ObserverConfig::default() };
     let mut observer = Observer::new(config, NominalModel::default()).unwrap();

@@ -27,7 +27,9 @@ fn run(config: &MpcConfig) -> Vec<Vec<u64>> {
 
 #[test]
 fn same_inputs_same_outputs() {
-    for config in [MpcConfig::default(), MpcConfig { mode: SqpMode::Full { max_iter: 10, tol: 1e-4 }, ..MpcConfig::default() }] {
+    for config in
+        [MpcConfig::default(), MpcConfig { mode: SqpMode::Full { max_iter: 10, tol: 1e-4 }, ..MpcConfig::default() }]
+    {
         let (a, b) = (run(&config), run(&config));
         assert_eq!(a.len(), 100);
         assert!(a == b, "outputs differ ({:?})", config.mode);

@@ -16,8 +16,7 @@ pub enum ObserverKind {
 }
 
 impl ObserverKind {
-    pub const ALL: [ObserverKind; 3] =
-        [ObserverKind::None, ObserverKind::Leso, ObserverKind::Fteso];
+    pub const ALL: [ObserverKind; 3] = [ObserverKind::None, ObserverKind::Leso, ObserverKind::Fteso];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -78,9 +77,7 @@ impl Exponents {
     pub fn values(self) -> [f64; 3] {
         match self {
             Exponents::PaperTable => [0.5, 0.25, 0.125],
-            Exponents::Homogeneous { alpha } => {
-                [1, 2, 3].map(|i| f64::from(i) * alpha - f64::from(i - 1))
-            }
+            Exponents::Homogeneous { alpha } => [1, 2, 3].map(|i| f64::from(i) * alpha - f64::from(i - 1)),
         }
     }
 }
@@ -179,10 +176,7 @@ impl ObserverConfig {
 
     /// The default configuration with Gao's bandwidth gains β = (3ω0, 3ω0², ω0³).
     pub fn from_bandwidth(omega0: f64) -> Self {
-        Self {
-            beta: Self::bandwidth_gains(omega0),
-            ..Self::default()
-        }
+        Self { beta: Self::bandwidth_gains(omega0), ..Self::default() }
     }
 
     fn bandwidth_gains(omega0: f64) -> [f64; 3] {
@@ -196,47 +190,25 @@ impl ObserverConfig {
         for (field, b) in [("beta[0]", b1), ("beta[1]", b2), ("beta[2]", b3)] {
             check(field, b, "(0, inf)", |v| v > 0.0 && v.is_finite())?;
         }
-        check(
-            "beta[0]*beta[1]-beta[2]",
-            b1 * b2 - b3,
-            "(0, inf) (Hurwitz)",
-            |v| v > 0.0,
-        )?;
+        check("beta[0]*beta[1]-beta[2]", b1 * b2 - b3, "(0, inf) (Hurwitz)", |v| v > 0.0)?;
         if let Exponents::Homogeneous { alpha } = self.exponents {
-            check("exponents.alpha", alpha, "(2/3, 1)", |v| {
-                v > 2.0 / 3.0 && v < 1.0
-            })?;
+            check("exponents.alpha", alpha, "(2/3, 1)", |v| v > 2.0 / 3.0 && v < 1.0)?;
         }
-        check("delta", self.delta, "[0, 10]", |v| {
-            (0.0..=10.0).contains(&v)
-        })?;
-        check("substeps", f64::from(self.substeps), "1..=1000", |v| {
-            (1.0..=1000.0).contains(&v)
-        })?;
+        check("delta", self.delta, "[0, 10]", |v| (0.0..=10.0).contains(&v))?;
+        check("substeps", f64::from(self.substeps), "1..=1000", |v| (1.0..=1000.0).contains(&v))?;
         if let Some(tau) = self.d_hat_lowpass_tau {
-            check("d_hat_lowpass_tau", tau, "(0, 100] s", |v| {
-                v > 0.0 && v <= 100.0
-            })?;
+            check("d_hat_lowpass_tau", tau, "(0, 100] s", |v| v > 0.0 && v <= 100.0)?;
         }
         Ok(())
     }
 }
 
 /// `Ok` when `ok(value)` holds (NaN fails every range).
-fn check(
-    field: &'static str,
-    value: f64,
-    allowed: &'static str,
-    ok: impl Fn(f64) -> bool,
-) -> Result<(), ConfigError> {
+fn check(field: &'static str, value: f64, allowed: &'static str, ok: impl Fn(f64) -> bool) -> Result<(), ConfigError> {
     if ok(value) {
         Ok(())
     } else {
-        Err(ConfigError {
-            field,
-            value,
-            allowed,
-        })
+        Err(ConfigError { field, value, allowed })
     }
 }
 
@@ -276,27 +248,15 @@ mod tests {
         assert_eq!(bad(|c| c.ts = 0.0).field, "ts");
         assert_eq!(bad(|c| c.ts = f64::NAN).field, "ts");
         assert_eq!(bad(|c| c.beta[1] = -1.0).field, "beta[1]");
-        assert_eq!(
-            bad(|c| c.beta = [1.0, 1.0, 2.0]).field,
-            "beta[0]*beta[1]-beta[2]"
-        );
+        assert_eq!(bad(|c| c.beta = [1.0, 1.0, 2.0]).field, "beta[0]*beta[1]-beta[2]");
         let e = bad(|c| c.exponents = Exponents::Homogeneous { alpha: 0.6 });
         assert_eq!((e.field, e.allowed), ("exponents.alpha", "(2/3, 1)"));
-        assert_eq!(
-            bad(|c| c.exponents = Exponents::Homogeneous { alpha: 1.0 }).field,
-            "exponents.alpha"
-        );
+        assert_eq!(bad(|c| c.exponents = Exponents::Homogeneous { alpha: 1.0 }).field, "exponents.alpha");
         assert_eq!(bad(|c| c.delta = -0.1).field, "delta");
         assert_eq!(bad(|c| c.substeps = 0).field, "substeps");
-        assert_eq!(
-            bad(|c| c.d_hat_lowpass_tau = Some(0.0)).field,
-            "d_hat_lowpass_tau"
-        );
+        assert_eq!(bad(|c| c.d_hat_lowpass_tau = Some(0.0)).field, "d_hat_lowpass_tau");
         let msg = bad(|c| c.substeps = 5000).to_string();
-        assert!(
-            msg.contains("substeps") && msg.contains("1..=1000"),
-            "{msg}"
-        );
+        assert!(msg.contains("substeps") && msg.contains("1..=1000"), "{msg}");
     }
 
     #[test]
@@ -305,10 +265,6 @@ mod tests {
             assert_eq!(k.to_string().parse::<ObserverKind>(), Ok(k));
         }
         assert_eq!("FTESO".parse(), Ok(ObserverKind::Fteso));
-        assert!("eso"
-            .parse::<ObserverKind>()
-            .unwrap_err()
-            .to_string()
-            .contains("leso"));
+        assert!("eso".parse::<ObserverKind>().unwrap_err().to_string().contains("leso"));
     }
 }

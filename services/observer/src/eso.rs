@@ -42,11 +42,7 @@ impl EsoState {
     }
 
     fn add_scaled(&self, rate: &EsoState, h: f64) -> EsoState {
-        EsoState {
-            z1: self.z1 + rate.z1 * h,
-            z2: self.z2 + rate.z2 * h,
-            z3: self.z3 + rate.z3 * h,
-        }
+        EsoState { z1: self.z1 + rate.z1 * h, z2: self.z2 + rate.z2 * h, z3: self.z3 + rate.z3 * h }
     }
 }
 
@@ -63,11 +59,8 @@ pub struct ObserverInput {
 
 impl ObserverInput {
     fn check_finite(&self) -> Result<(), ObserverError> {
-        let fields = [
-            ("eta", all_finite(&self.eta)),
-            ("nu", all_finite(&self.nu)),
-            ("actuators", self.actuators.is_finite()),
-        ];
+        let fields =
+            [("eta", all_finite(&self.eta)), ("nu", all_finite(&self.nu)), ("actuators", self.actuators.is_finite())];
         match fields.into_iter().find(|(_, ok)| !ok) {
             Some((what, _)) => Err(ObserverError::NonFinite { what }),
             None => Ok(()),
@@ -113,10 +106,7 @@ impl Feedback {
         match config.kind {
             ObserverKind::None => None,
             ObserverKind::Leso => Some(Feedback::Linear),
-            ObserverKind::Fteso => Some(Feedback::Fal {
-                alpha: config.exponents.values(),
-                delta: config.delta,
-            }),
+            ObserverKind::Fteso => Some(Feedback::Fal { alpha: config.exponents.values(), delta: config.delta }),
         }
     }
 
@@ -148,15 +138,7 @@ impl Observer {
     pub fn new(config: ObserverConfig, nominal: NominalModel) -> Result<Self, ObserverError> {
         config.validate()?;
         let feedback = Feedback::of(&config);
-        Ok(Self {
-            config,
-            nominal,
-            feedback,
-            last: None,
-            d_hat_filter: Vector6::zeros(),
-            periods: 0,
-            rejected: 0,
-        })
+        Ok(Self { config, nominal, feedback, last: None, d_hat_filter: Vector6::zeros(), periods: 0, rejected: 0 })
     }
 
     /// An observer that continues from another one's published `state` and `d_hat_filter`,
@@ -173,9 +155,7 @@ impl Observer {
     ) -> Result<Self, ObserverError> {
         at.check_finite()?;
         if !state.is_finite() || !all_finite(&d_hat_filter) {
-            return Err(ObserverError::NonFinite {
-                what: "resumed state",
-            });
+            return Err(ObserverError::NonFinite { what: "resumed state" });
         }
         let mut observer = Self::new(config, nominal)?;
         observer.last = Some((state, *at));
@@ -200,52 +180,27 @@ impl Observer {
         self.periods += 1;
         let state = self.next_state(input).inspect_err(|_| self.rejected += 1)?;
         let z3 = state.z3; // zero for `ObserverKind::None`
-        self.d_hat_filter = if self.feedback.is_some() {
-            self.low_pass(z3)
-        } else {
-            z3
-        };
+        self.d_hat_filter = if self.feedback.is_some() { self.low_pass(z3) } else { z3 };
         self.last = Some((state, *input));
         self.periods = 0;
-        let d_hat = if self.config.d_hat_lowpass_tau.is_some() {
-            self.d_hat_filter
-        } else {
-            z3
-        };
+        let d_hat = if self.config.d_hat_lowpass_tau.is_some() { self.d_hat_filter } else { z3 };
         let nu_hat = nu_from_eta_dot(&state.z1, &state.z2);
-        Ok(ObserverOutput {
-            state,
-            d_hat,
-            d_hat_filter: self.d_hat_filter,
-            nu_hat,
-        })
+        Ok(ObserverOutput { state, d_hat, d_hat_filter: self.d_hat_filter, nu_hat })
     }
 
     fn next_state(&self, input: &ObserverInput) -> Result<EsoState, ObserverError> {
         input.check_finite()?;
         let (Some(feedback), Some((state, prev))) = (self.feedback, &self.last) else {
-            return Ok(EsoState {
-                z1: input.eta,
-                z2: jacobian(&input.eta) * input.nu,
-                z3: Vector6::zeros(),
-            });
+            return Ok(EsoState { z1: input.eta, z2: jacobian(&input.eta) * input.nu, z3: Vector6::zeros() });
         };
         let next = self.integrate(feedback, state, prev, input);
-        next.is_finite()
-            .then_some(next)
-            .ok_or(ObserverError::Diverged)
+        next.is_finite().then_some(next).ok_or(ObserverError::Diverged)
     }
 
     /// Eq. (9) over the `periods` since `prev`, by forward Euler with `substeps` sub-steps per
     /// period. The measurement and the actuators are interpolated linearly between the samples;
     /// the angles along the shorter arc, so the path x1(t) is continuous across ±π.
-    fn integrate(
-        &self,
-        feedback: Feedback,
-        z0: &EsoState,
-        prev: &ObserverInput,
-        next: &ObserverInput,
-    ) -> EsoState {
+    fn integrate(&self, feedback: Feedback, z0: &EsoState, prev: &ObserverInput, next: &ObserverInput) -> EsoState {
         let n = self.config.substeps * self.periods;
         let h = self.config.ts * f64::from(self.periods) / f64::from(n);
         let eta_step = wrap_angles(next.eta - prev.eta);

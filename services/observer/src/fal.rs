@@ -43,10 +43,7 @@ mod tests {
         for side in [1.0, -1.0] {
             let at = fal(side * delta, alpha, delta);
             let beyond = fal(side * delta * (1.0 + 1e-12), alpha, delta);
-            assert!(
-                (at - beyond).abs() < 1e-12,
-                "jump at {side}·δ: {at} vs {beyond}"
-            );
+            assert!((at - beyond).abs() < 1e-12, "jump at {side}·δ: {at} vs {beyond}");
             assert!((at - side * delta.powf(alpha)).abs() < 1e-15);
         }
         assert_eq!(fal(0.5, alpha, delta), sig(0.5, alpha));

@@ -16,8 +16,6 @@ pub mod eso;
 pub mod fal;
 pub mod nominal;
 
-pub use config::{
-    ConfigError, Exponents, ModelVelocity, ObserverConfig, ObserverKind, ParseKindError,
-};
+pub use config::{ConfigError, Exponents, ModelVelocity, ObserverConfig, ObserverKind, ParseKindError};
 pub use eso::{EsoState, Observer, ObserverError, ObserverInput, ObserverOutput};
 pub use nominal::NominalModel;

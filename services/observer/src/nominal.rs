@@ -14,9 +14,7 @@ pub struct NominalModel {
 
 impl NominalModel {
     pub fn new(params: Remus100Params) -> Self {
-        Self {
-            model: Remus100::new(params),
-        }
+        Self { model: Remus100::new(params) }
     }
 
     /// The underlying vehicle model (e.g. for `Plant::disturbance`).
@@ -30,16 +28,8 @@ impl NominalModel {
     /// Computed as J̇ν + J ν̇_nom(η, ν, act) with ν = J⁻¹(x1) x2. (Eq. 4 prints the first term as
     /// J J⁻¹ x2; it is J̇ J⁻¹ x2 = J̇ν, the rotating-frame part of η̈ = d/dt (J ν).) The actuator
     /// forces τ enter through ν̇_nom, so B(x1) u_c = J M⁻¹ τ is included.
-    pub fn acceleration(
-        &self,
-        x1: &Vector6<f64>,
-        x2: &Vector6<f64>,
-        act: &Actuators,
-    ) -> Vector6<f64> {
-        let state = State {
-            eta: *x1,
-            nu: nu_from_eta_dot(x1, x2),
-        };
+    pub fn acceleration(&self, x1: &Vector6<f64>, x2: &Vector6<f64>, act: &Actuators) -> Vector6<f64> {
+        let state = State { eta: *x1, nu: nu_from_eta_dot(x1, x2) };
         self.model.eta_ddot(&state, act, &Vector3::zeros())
     }
 }

@@ -3,10 +3,8 @@
 mod common;
 
 use common::*;
-use eddy_observer::{
-    EsoState, Exponents, ModelVelocity, NominalModel, Observer, ObserverConfig, ObserverKind,
-};
 use eddy_model::kinematics::jacobian;
+use eddy_observer::{EsoState, Exponents, ModelVelocity, NominalModel, Observer, ObserverConfig, ObserverKind};
 use eddy_simulator::{NoCurrent, SensorNoise};
 use nalgebra::{Vector3, Vector6};
 
@@ -44,10 +42,7 @@ fn d_hat_matches_the_true_disturbance_in_a_cross_current() {
             }
         }
         let last = out.last().unwrap();
-        println!(
-            "{name}: final d̂ − d = {}",
-            fmt6(&(last.d_hat - samples.last().unwrap().d), 4)
-        );
+        println!("{name}: final d̂ − d = {}", fmt6(&(last.d_hat - samples.last().unwrap().d), 4));
     }
 }
 
@@ -56,13 +51,7 @@ fn d_hat_matches_the_true_disturbance_in_a_cross_current() {
 /// in d̂ is the observer's own discretisation error (actuators, J̇ν, interpolation).
 #[test]
 fn d_hat_stays_zero_without_disturbance_while_the_vehicle_spirals() {
-    let samples = simulate(
-        10.0,
-        30.0,
-        &NoCurrent,
-        Vector3::zeros(),
-        SensorNoise::default(),
-    );
+    let samples = simulate(10.0, 30.0, &NoCurrent, Vector3::zeros(), SensorNoise::default());
     assert!(samples.iter().all(|s| s.d == Vector6::zeros()));
     let yaw = samples.last().unwrap().input.eta[5].abs();
     assert!(yaw > 6.0, "the bench no longer spirals (ψ = {yaw})");
@@ -81,11 +70,7 @@ fn d_hat_stays_zero_without_disturbance_while_the_vehicle_spirals() {
 fn sub_steps_keep_the_stiff_sway_damping_stable() {
     let samples = crab_run(1.5, 20.0, SensorNoise::default());
     let first = &samples[0];
-    let truth = EsoState {
-        z1: first.input.eta,
-        z2: jacobian(&first.input.eta) * first.input.nu,
-        z3: first.d,
-    };
+    let truth = EsoState { z1: first.input.eta, z2: jacobian(&first.input.eta) * first.input.nu, z3: first.d };
     let run = |substeps| {
         let c = ObserverConfig {
             substeps,
@@ -93,8 +78,7 @@ fn sub_steps_keep_the_stiff_sway_damping_stable() {
             d_hat_lowpass_tau: None,
             ..config(ObserverKind::Leso)
         };
-        let mut obs =
-            Observer::resume(c, NominalModel::default(), truth, first.d, &first.input).unwrap();
+        let mut obs = Observer::resume(c, NominalModel::default(), truth, first.d, &first.input).unwrap();
         let worst = samples[1..]
             .iter()
             .filter_map(|s| obs.update(&s.input).ok().map(|o| (o.d_hat - s.d).amax()))
@@ -102,10 +86,7 @@ fn sub_steps_keep_the_stiff_sway_damping_stable() {
         (worst, obs.rejected())
     };
     let (unstable, rejected) = run(1);
-    assert!(
-        unstable > 1e3 || rejected > 0,
-        "1 sub-step stayed stable: {unstable}, {rejected} rejected"
-    );
+    assert!(unstable > 1e3 || rejected > 0, "1 sub-step stayed stable: {unstable}, {rejected} rejected");
     let (stable, rejected) = run(ObserverConfig::default().substeps);
     println!("1 sub-step: error grew to {unstable:.1e}; default: max |d̂ − d| = {stable:.3}");
     assert_eq!(rejected, 0);
@@ -132,10 +113,7 @@ fn none_passes_the_measurement_through() {
         assert_eq!(o.state.z1, s.input.eta);
         assert_eq!(o.state.z2, jacobian(&s.input.eta) * s.input.nu);
         assert!((o.nu_hat - s.input.nu).amax() < 1e-12);
-        assert_eq!(
-            (o.state.z3, o.d_hat, o.d_hat_filter),
-            (Vector6::zeros(), Vector6::zeros(), Vector6::zeros())
-        );
+        assert_eq!((o.state.z3, o.d_hat, o.d_hat_filter), (Vector6::zeros(), Vector6::zeros(), Vector6::zeros()));
     }
 }
 
@@ -143,44 +121,25 @@ fn none_passes_the_measurement_through() {
 /// continuous one: the observer follows the measurement along the shorter arc.
 #[test]
 fn wrapped_heading_measurements_change_nothing() {
-    let samples = simulate(
-        10.0,
-        30.0,
-        &NoCurrent,
-        Vector3::zeros(),
-        SensorNoise::default(),
-    );
+    let samples = simulate(10.0, 30.0, &NoCurrent, Vector3::zeros(), SensorNoise::default());
     let wrapped: Vec<Sample> = samples
         .iter()
         .map(|s| {
             let mut input = s.input;
-            input.eta[5] = (input.eta[5] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-                - std::f64::consts::PI;
-            Sample {
-                t: s.t,
-                input,
-                d: s.d,
-            }
+            input.eta[5] =
+                (input.eta[5] + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            Sample { t: s.t, input, d: s.d }
         })
         .collect();
-    let jumps = wrapped
-        .windows(2)
-        .filter(|w| (w[1].input.eta[5] - w[0].input.eta[5]).abs() > 3.0)
-        .count();
+    let jumps = wrapped.windows(2).filter(|w| (w[1].input.eta[5] - w[0].input.eta[5]).abs() > 3.0).count();
     assert!(jumps >= 1, "the heading never wrapped");
     for kind in [ObserverKind::Leso, ObserverKind::Fteso] {
-        let (a, b) = (
-            observe(config(kind), &samples),
-            observe(config(kind), &wrapped),
-        );
+        let (a, b) = (observe(config(kind), &samples), observe(config(kind), &wrapped));
         for ((oa, ob), s) in a.iter().zip(&b).zip(&wrapped) {
             assert!((oa.d_hat - ob.d_hat).amax() < 1e-9, "{kind} at t = {}", s.t);
             assert!((oa.nu_hat - ob.nu_hat).amax() < 1e-9);
             let e1 = ob.state.z1[5] - s.input.eta[5];
-            assert!(
-                e1.abs() < 0.1,
-                "{kind}: z1 left the measurement's branch: {e1}"
-            );
+            assert!(e1.abs() < 0.1, "{kind}: z1 left the measurement's branch: {e1}");
         }
     }
 }

@@ -17,28 +17,17 @@ fn report(title: &str, samples: &[Sample], t_step: f64, dofs: &[usize]) -> Vec<(
         ("fteso α=0.95".to_string(), config(ObserverKind::Fteso)),
         (
             "fteso Table 2".to_string(),
-            ObserverConfig {
-                exponents: Exponents::PaperTable,
-                ..config(ObserverKind::Fteso)
-            },
+            ObserverConfig { exponents: Exponents::PaperTable, ..config(ObserverKind::Fteso) },
         ),
     ];
     observers
         .into_iter()
         .map(|(name, config)| {
             let times = settling_times(&observe(config, samples), samples, t_step);
-            let shown: Vec<String> = dofs
-                .iter()
-                .map(|&j| times[j].map_or("never".into(), |t| format!("{t:.2}")))
-                .collect();
-            let worst = dofs
-                .iter()
-                .map(|&j| times[j].unwrap_or(f64::INFINITY))
-                .fold(0.0, f64::max);
-            println!(
-                "  {name:12} DOFs {dofs:?}: {}  worst {worst:.2}",
-                shown.join(" ")
-            );
+            let shown: Vec<String> =
+                dofs.iter().map(|&j| times[j].map_or("never".into(), |t| format!("{t:.2}"))).collect();
+            let worst = dofs.iter().map(|&j| times[j].unwrap_or(f64::INFINITY)).fold(0.0, f64::max);
+            println!("  {name:12} DOFs {dofs:?}: {}  worst {worst:.2}", shown.join(" "));
             (name, worst)
         })
         .collect()
@@ -49,10 +38,7 @@ fn assert_converged(results: &[(String, f64)], bound: f64) {
         assert!(*worst <= bound, "{name} needed {worst} s (bound {bound} s)");
     }
     let (leso, fteso) = (results[0].1, results[1].1);
-    println!(
-        "  FTESO vs LESO: {:+.0} % (negative = faster)",
-        100.0 * (fteso - leso) / leso
-    );
+    println!("  FTESO vs LESO: {:+.0} % (negative = faster)", 100.0 * (fteso - leso) / leso);
 }
 
 /// The real plant: the passive vehicle at rest in still water until the 1 m/s cross current
@@ -61,12 +47,7 @@ fn assert_converged(results: &[(String, f64)], bound: f64) {
 #[test]
 fn current_switching_on() {
     let samples = step_run(SensorNoise::default());
-    let results = report(
-        "current switches on at 5.025 s",
-        &samples,
-        STEP_AT,
-        &[1, 3, 5],
-    );
+    let results = report("current switches on at 5.025 s", &samples, STEP_AT, &[1, 3, 5]);
     assert_converged(&results, 40.0);
 }
 
@@ -91,12 +72,7 @@ fn synthetic_steps_of_several_sizes() {
                 Vector6::zeros()
             }
         });
-        let results = report(
-            &format!("synthetic sway step of {size} m/s²"),
-            &samples,
-            STEP_AT,
-            &[0, 1, 2, 3, 4, 5],
-        );
+        let results = report(&format!("synthetic sway step of {size} m/s²"), &samples, STEP_AT, &[0, 1, 2, 3, 4, 5]);
         assert_converged(&results, 30.0);
     }
 }

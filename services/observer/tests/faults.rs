@@ -40,26 +40,15 @@ fn bad_samples_are_rejected_and_the_estimate_continues() {
             // The bad samples replace samples k_bad .. k_bad + 4.
             if (k_bad..k_bad + 4).contains(&k) {
                 let (input, expected) = &poisoned(&s.input)[k - k_bad];
-                assert_eq!(
-                    obs.update(input),
-                    Err(expected.clone()),
-                    "{kind}, sample {k}"
-                );
+                assert_eq!(obs.update(input), Err(expected.clone()), "{kind}, sample {k}");
                 rejected += 1;
                 assert_eq!(obs.rejected(), rejected);
                 continue;
             }
             let o = obs.update(&s.input).expect("good sample accepted");
-            assert!([
-                o.state.z1,
-                o.state.z2,
-                o.state.z3,
-                o.d_hat,
-                o.d_hat_filter,
-                o.nu_hat
-            ]
-            .iter()
-            .all(|v| v.iter().all(|x| x.is_finite())));
+            assert!([o.state.z1, o.state.z2, o.state.z3, o.d_hat, o.d_hat_filter, o.nu_hat]
+                .iter()
+                .all(|v| v.iter().all(|x| x.is_finite())));
             out.push((k, o));
         }
         // The first good sample after the gap integrates over the 5 periods since the last
@@ -67,17 +56,10 @@ fn bad_samples_are_rejected_and_the_estimate_continues() {
         // accuracy band (5 % |d| + FLOOR) of the uninterrupted run, which saw every sample.
         let (k, after) = out.iter().find(|(k, _)| *k == k_bad + 4).unwrap();
         let off = after.d_hat - reference[*k].d_hat;
-        println!(
-            "{kind}: first estimate after the gap off the uninterrupted run by {}",
-            fmt6(&off, 5)
-        );
+        println!("{kind}: first estimate after the gap off the uninterrupted run by {}", fmt6(&off, 5));
         for j in 0..6 {
             let band = 0.05 * samples[*k].d[j].abs() + FLOOR;
-            assert!(
-                off[j].abs() <= 0.1 * band,
-                "{kind}: DOF {j} off by {} (band {band})",
-                off[j]
-            );
+            assert!(off[j].abs() <= 0.1 * band, "{kind}: DOF {j} off by {} (band {band})", off[j]);
         }
         let later = (out.last().unwrap().1.d_hat - reference.last().unwrap().d_hat).amax();
         assert!(later < 1e-3, "{kind}: still {later} off at the end");
@@ -101,12 +83,7 @@ fn resume_rejects_non_finite_state() {
     let s = crab_run(1.0, 0.1, Default::default());
     let mut state = observe(config(ObserverKind::Leso), &s)[1].state;
     state.z3[2] = f64::NAN;
-    let err = Observer::resume(
-        config(ObserverKind::Fteso),
-        NominalModel::default(),
-        state,
-        Vector6::zeros(),
-        &s[1].input,
-    );
+    let err =
+        Observer::resume(config(ObserverKind::Fteso), NominalModel::default(), state, Vector6::zeros(), &s[1].input);
     assert!(matches!(err, Err(ObserverError::NonFinite { .. })));
 }

@@ -88,7 +88,8 @@ impl NodeArgs {
 pub fn pin(cpu: Option<usize>) -> Result<(), Fault> {
     let Some(cpu) = cpu else { return Ok(()) };
     let cores = core_affinity::get_core_ids().unwrap_or_default();
-    let core = cores.into_iter().find(|c| c.id == cpu).ok_or_else(|| Fault::Config(format!("--cpu {cpu}: no such core")))?;
+    let core =
+        cores.into_iter().find(|c| c.id == cpu).ok_or_else(|| Fault::Config(format!("--cpu {cpu}: no such core")))?;
     if core_affinity::set_for_current(core) {
         Ok(())
     } else {
@@ -105,7 +106,8 @@ impl Shutdown {
     pub fn install() -> Result<Self, Fault> {
         let flag = Arc::new(AtomicBool::new(false));
         for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-            signal_hook::flag::register(signal, Arc::clone(&flag)).map_err(|e| Fault::Runtime(format!("signal handler: {e}")))?;
+            signal_hook::flag::register(signal, Arc::clone(&flag))
+                .map_err(|e| Fault::Runtime(format!("signal handler: {e}")))?;
         }
         Ok(Self(flag))
     }

@@ -3,8 +3,8 @@
 
 use nalgebra::Vector6;
 
-use eddy_model::actuators::{ActuatorLimits, ActuatorRamp, Actuators};
 use crate::current::CurrentField;
+use eddy_model::actuators::{ActuatorLimits, ActuatorRamp, Actuators};
 use eddy_model::dynamics::{Remus100, State};
 use eddy_model::params::Remus100Params;
 
@@ -36,13 +36,7 @@ pub struct Plant {
 
 impl Plant {
     pub fn new(params: Remus100Params, config: PlantConfig, initial: State) -> Self {
-        Self {
-            model: Remus100::new(params),
-            config,
-            state: initial,
-            actuators: Actuators::default(),
-            step_count: 0,
-        }
+        Self { model: Remus100::new(params), config, state: initial, actuators: Actuators::default(), step_count: 0 }
     }
 
     /// Starts with the actuators standing at `actuators` (clamped to their ranges).
@@ -86,13 +80,7 @@ impl Plant {
         let mut x = self.state;
         for i in 0..self.config.substeps {
             let offset = f64::from(i) * h;
-            x = self.model.rk4_step(
-                &x,
-                t0 + offset,
-                h,
-                |tau| ramp.at(offset + tau),
-                |pos, t| field.velocity(pos, t),
-            );
+            x = self.model.rk4_step(&x, t0 + offset, h, |tau| ramp.at(offset + tau), |pos, t| field.velocity(pos, t));
         }
         self.state = x;
         self.actuators = ramp.at(self.config.ts);

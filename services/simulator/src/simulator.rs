@@ -3,12 +3,12 @@
 
 use nalgebra::{Vector3, Vector6};
 
-use eddy_model::actuators::Actuators;
 use crate::current::CurrentField;
-use eddy_model::dynamics::{Remus100, State};
-use eddy_model::kinematics::rotation;
 use crate::plant::Plant;
 use crate::sensor::Sensor;
+use eddy_model::actuators::Actuators;
+use eddy_model::dynamics::{Remus100, State};
+use eddy_model::kinematics::rotation;
 
 /// What the simulator publishes each control period.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -71,12 +71,7 @@ impl Simulator {
     pub fn truth(&self) -> Truth {
         let state = *self.plant.state();
         let (current, body) = self.current();
-        Truth {
-            state,
-            d: self.plant.disturbance(&self.nominal, self.field.as_ref()),
-            current,
-            current_surge: body[0],
-        }
+        Truth { state, d: self.plant.disturbance(&self.nominal, self.field.as_ref()), current, current_surge: body[0] }
     }
 
     /// Applies `command` for one control period. Returns the clamped command.
@@ -89,15 +84,18 @@ impl Simulator {
 mod tests {
     use super::*;
     use crate::current::ConstantCurrent;
-    use eddy_model::params::Remus100Params;
     use crate::plant::PlantConfig;
     use crate::sensor::SensorNoise;
+    use eddy_model::params::Remus100Params;
 
     /// Heading east at 1.5 m/s over ground in 1 m/s of water flowing north: the water is on the
     /// vehicle's port side, so through the water it moves 1 m/s to starboard.
     #[test]
     fn velocity_through_the_water_is_the_ground_velocity_less_the_current() {
-        let start = State { eta: Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2), nu: Vector6::new(1.5, 0.0, 0.0, 0.0, 0.0, 0.1) };
+        let start = State {
+            eta: Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2),
+            nu: Vector6::new(1.5, 0.0, 0.0, 0.0, 0.0, 0.1),
+        };
         let params = Remus100Params::default();
         let plant = Plant::new(params.clone(), PlantConfig::default(), start);
         let field = Box::new(ConstantCurrent { speed: 1.0, direction: 0.0 });

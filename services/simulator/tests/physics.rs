@@ -23,10 +23,8 @@ fn trimmed_straight_flight_is_an_equilibrium() {
     let u0 = (thrust / 1.62f64).sqrt();
     let phi0 = params.trim_roll(thrust).unwrap();
     assert!((phi0.to_degrees() + 5.32).abs() < 0.01, "trim roll {}", phi0.to_degrees());
-    let start = State {
-        eta: Vector6::new(0.0, 0.0, 0.0, phi0, 0.0, 0.0),
-        nu: Vector6::new(u0, 0.0, 0.0, 0.0, 0.0, 0.0),
-    };
+    let start =
+        State { eta: Vector6::new(0.0, 0.0, 0.0, phi0, 0.0, 0.0), nu: Vector6::new(u0, 0.0, 0.0, 0.0, 0.0, 0.0) };
     let cmd = Actuators::new(thrust, 0.0, 0.0);
     let mut plant = Plant::new(params, PlantConfig::default(), start).with_actuators(cmd);
     let (mut du, mut dphi) = (0f64, 0f64);

@@ -76,7 +76,8 @@ impl Metrics {
         self.sum_depth2 += s.depth_error * s.depth_error;
         let p_prop = self.energy.x_uu / self.energy.eta_prop * s.surge_relative.abs().powi(3); // Eq. (17)
         self.e_prop += p_prop * self.dt;
-        self.e_steer += (s.delta_r * s.delta_r + s.delta_s * s.delta_s) * self.dt; // Eq. (18)
+        self.e_steer += (s.delta_r * s.delta_r + s.delta_s * s.delta_s) * self.dt;
+        // Eq. (18)
     }
 
     pub fn summary(&self) -> MetricsSummary {
@@ -104,7 +105,13 @@ mod tests {
     fn sums_match_hand_computed_values() {
         let mut m = Metrics::new(EnergyConstants::default(), 0.05);
         for e in [3.0, -4.0] {
-            m.push(&MetricSample { cross_track: e, depth_error: 1.0, surge_relative: 2.0, delta_s: 0.1, delta_r: -0.2 });
+            m.push(&MetricSample {
+                cross_track: e,
+                depth_error: 1.0,
+                surge_relative: 2.0,
+                delta_s: 0.1,
+                delta_r: -0.2,
+            });
         }
         let s = m.summary();
         assert!((s.rmse_m - 12.5f64.sqrt()).abs() < 1e-12);

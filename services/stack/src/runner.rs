@@ -3,10 +3,12 @@
 //! service processes.
 
 use eddy_guidance::{Guidance, GuidanceError, Path};
+use eddy_model::{Remus100, Remus100Params, State};
 use eddy_mpc::{CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
 use eddy_observer::{NominalModel, ObserverConfig};
-use eddy_model::{Remus100, Remus100Params, State};
-use eddy_simulator::{ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex};
+use eddy_simulator::{
+    ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex,
+};
 use nalgebra::Vector6;
 
 use crate::controller::ControllerKind;
@@ -206,4 +208,3 @@ impl Mission {
         Some(CycleRecord { step, row, times: decision.output.times })
     }
 }
-

@@ -4,8 +4,8 @@
 
 use std::f64::consts::PI;
 
-use eddy_observer::Exponents;
 use eddy_mpc::MpcConfig;
+use eddy_observer::Exponents;
 use serde::Deserialize;
 
 use crate::metrics::EnergyConstants;
@@ -64,9 +64,17 @@ pub struct Scenario {
 pub enum CurrentSpec {
     None,
     /// Constant speed toward `direction_deg` (from north toward east).
-    Constant { speed_m_s: f64, direction_deg: f64 },
+    Constant {
+        speed_m_s: f64,
+        direction_deg: f64,
+    },
     /// The paper's vortex, Eq. (20).
-    Vortex { north_m: f64, east_m: f64, radius_m: f64, v_max_m_s: f64 },
+    Vortex {
+        north_m: f64,
+        east_m: f64,
+        radius_m: f64,
+        v_max_m_s: f64,
+    },
 }
 
 /// Measurement noise standard deviations and seed.
@@ -117,7 +125,9 @@ impl FtesoExponents {
     /// The observer's exponents, or why the value is not one.
     pub fn exponents(&self) -> Result<Exponents, ScenarioError> {
         match self {
-            FtesoExponents::Alpha(alpha) if *alpha > 2.0 / 3.0 && *alpha < 1.0 => Ok(Exponents::Homogeneous { alpha: *alpha }),
+            FtesoExponents::Alpha(alpha) if *alpha > 2.0 / 3.0 && *alpha < 1.0 => {
+                Ok(Exponents::Homogeneous { alpha: *alpha })
+            }
             FtesoExponents::Named(name) if name == "table2" => Ok(Exponents::PaperTable),
             FtesoExponents::Alpha(alpha) => Err(invalid("controller.fteso_exponents", *alpha, FTESO_EXPONENTS_ALLOWED)),
             FtesoExponents::Named(name) => Err(ScenarioError::Invalid {
@@ -209,7 +219,10 @@ impl Scenario {
         if !(self.duration_s > 0.0 && self.duration_s <= 1e6) {
             return bad("duration_s", &self.duration_s, "greater than 0, at most 1e6 s");
         }
-        if !self.start_eta.iter().all(|v| v.is_finite()) || self.start_eta[3].abs() >= PI / 2.0 || self.start_eta[4].abs() >= PI / 2.0 {
+        if !self.start_eta.iter().all(|v| v.is_finite())
+            || self.start_eta[3].abs() >= PI / 2.0
+            || self.start_eta[4].abs() >= PI / 2.0
+        {
             return bad("start_eta", &format!("{:?}", self.start_eta), "finite, |roll| and |pitch| below 90°");
         }
         self.current.validate()?;
@@ -320,7 +333,9 @@ mod tests {
     #[test]
     fn the_time_limits_leave_room_over_the_ideal_flight() {
         let speed = crate::runner::DEFAULT_SPEED;
-        for (name, low, high) in [("current30", 800.0, 860.0), ("current120", 2100.0, 2250.0), ("vortex", 2800.0, 2950.0)] {
+        for (name, low, high) in
+            [("current30", 800.0, 860.0), ("current120", 2100.0, 2250.0), ("vortex", 2800.0, 2950.0)]
+        {
             let s = Scenario::builtin(name).unwrap();
             let ideal = ideal_time(&s, speed);
             println!("{name}: ideal {ideal:.0} s at {speed} m/s, limit {} s", s.duration_s);
@@ -363,7 +378,8 @@ mod tests {
         let velocity = Scenario::from_toml("[controller]\nvelocity = \"doppler\"\n").unwrap_err().to_string();
         assert!(velocity.contains("doppler") && velocity.contains("through-water"), "{velocity}");
         for bad in ["0", "3"] {
-            let e = Scenario::from_toml(&format!("[controller]\nlinearise_substeps = {bad}\n")).unwrap_err().to_string();
+            let e =
+                Scenario::from_toml(&format!("[controller]\nlinearise_substeps = {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("controller.linearise_substeps"), "{e}");
         }
         for bad in ["0.5", "1.0", "\"table3\""] {
@@ -374,7 +390,15 @@ mod tests {
 
     #[test]
     fn fteso_exponents_take_an_alpha_or_table2() {
-        let exponents = |v: &str| Scenario::from_toml(&format!("[controller]\nfteso_exponents = {v}\n")).unwrap().controller.fteso_exponents.unwrap().exponents().unwrap();
+        let exponents = |v: &str| {
+            Scenario::from_toml(&format!("[controller]\nfteso_exponents = {v}\n"))
+                .unwrap()
+                .controller
+                .fteso_exponents
+                .unwrap()
+                .exponents()
+                .unwrap()
+        };
         assert_eq!(exponents("0.9"), Exponents::Homogeneous { alpha: 0.9 });
         assert_eq!(exponents("\"table2\""), Exponents::PaperTable);
     }

@@ -13,8 +13,8 @@ use std::collections::VecDeque;
 use std::fmt;
 use std::str::FromStr;
 
-pub use eddy_observer::ObserverKind;
 use eddy_observer::ObserverConfig;
+pub use eddy_observer::ObserverKind;
 use eddy_shared_types::{Estimate, Measurement};
 use serde::{Deserialize, Deserializer};
 
@@ -102,7 +102,13 @@ impl SwapPlan {
         }
         let steps = self.steps(ts);
         match steps.windows(2).find(|w| w[1].0 < w[0].0 + n + SWAP_GAP) {
-            Some(w) => Err(format!("the swaps at cycles {} and {} are too close: at least {} cycles ({} s) apart", w[0].0, w[1].0, n + SWAP_GAP, (n + SWAP_GAP) as f64 * ts)),
+            Some(w) => Err(format!(
+                "the swaps at cycles {} and {} are too close: at least {} cycles ({} s) apart",
+                w[0].0,
+                w[1].0,
+                n + SWAP_GAP,
+                (n + SWAP_GAP) as f64 * ts
+            )),
             None => Ok(()),
         }
     }
@@ -146,7 +152,15 @@ pub struct Observers {
 impl Observers {
     /// `active` in charge; `config` is the observers' configuration but for their kind.
     pub fn new(config: ObserverConfig, active: ObserverStage) -> Self {
-        Self { config, active, shadow: None, pending: VecDeque::new(), shadow_cycles: DEFAULT_SHADOW_CYCLES, last: None, events: Vec::new() }
+        Self {
+            config,
+            active,
+            shadow: None,
+            pending: VecDeque::new(),
+            shadow_cycles: DEFAULT_SHADOW_CYCLES,
+            last: None,
+            events: Vec::new(),
+        }
     }
 
     /// Swaps at the cycles of `plan` (see [`SwapAt::step`]); a swap due while another is in
@@ -198,10 +212,12 @@ impl Observers {
 
     /// Starts the shadow of `kind` for cycle `seq` from the last cycle's estimate.
     fn begin(&mut self, kind: ObserverKind, seq: u64) {
-        let started = self.last.ok_or_else(|| "there is no estimate to resume from yet".to_owned()).and_then(|(m, e)| {
-            let config = ObserverConfig { kind, ..self.config.clone() };
-            ObserverStage::shadow(config, self.active.generation() + 1, &e, &m, self.shadow_cycles).map_err(|e| e.to_string())
-        });
+        let started =
+            self.last.ok_or_else(|| "there is no estimate to resume from yet".to_owned()).and_then(|(m, e)| {
+                let config = ObserverConfig { kind, ..self.config.clone() };
+                ObserverStage::shadow(config, self.active.generation() + 1, &e, &m, self.shadow_cycles)
+                    .map_err(|e| e.to_string())
+            });
         match started {
             Ok(shadow) => self.shadow = Some(shadow),
             Err(why) => self.events.push(SwapEvent::Abandoned { seq, kind, why }),
@@ -215,7 +231,12 @@ mod tests {
 
     fn measurement(k: u64) -> Measurement {
         let t = k as f64 * 0.05;
-        let mut m = Measurement { eta: [2.0 * t, 0.3 * t, 30.0, 0.01, 0.0, 0.2 + 0.01 * t], nu: [2.0, 0.1, 0.0, 0.0, 0.0, 0.01], actuators: [20.0, 0.01, -0.02], ..Measurement::default() };
+        let mut m = Measurement {
+            eta: [2.0 * t, 0.3 * t, 30.0, 0.01, 0.0, 0.2 + 0.01 * t],
+            nu: [2.0, 0.1, 0.0, 0.0, 0.0, 0.01],
+            actuators: [20.0, 0.01, -0.02],
+            ..Measurement::default()
+        };
         m.header.seq = k;
         m.header.sim_time_s = t;
         m
@@ -227,7 +248,8 @@ mod tests {
         for bad in ["30", "x:leso", "0:leso", "30:kalman"] {
             assert!(bad.parse::<SwapAt>().is_err(), "{bad}");
         }
-        let plan = |at: &[&str]| SwapPlan { at: at.iter().map(|s| s.parse().unwrap()).collect(), ..SwapPlan::default() };
+        let plan =
+            |at: &[&str]| SwapPlan { at: at.iter().map(|s| s.parse().unwrap()).collect(), ..SwapPlan::default() };
         assert_eq!(plan(&["10:leso", "20:none"]).steps(0.05), [(200, ObserverKind::Leso), (400, ObserverKind::None)]);
         assert!(plan(&["10:leso", "11:none"]).check(0.05).unwrap_err().contains("too close"));
         assert!(SwapPlan { shadow_cycles: 0, ..SwapPlan::default() }.check(0.05).is_err());

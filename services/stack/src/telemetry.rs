@@ -49,7 +49,9 @@ pub fn header() -> String {
     push("d_hat", 6);
     push("q_v", 6);
     push("r_weight", 3);
-    h.push_str(",cmd_thrust,cmd_delta_s,cmd_delta_r,mpc_status,sqp_iterations,flags,generation,e_total_j,e_steer_rad2s");
+    h.push_str(
+        ",cmd_thrust,cmd_delta_s,cmd_delta_r,mpc_status,sqp_iterations,flags,generation,e_total_j,e_steer_rad2s",
+    );
     h
 }
 
@@ -80,7 +82,8 @@ impl TelemetryRow {
             return Err(format!("{} columns, expected {width}", fields.len()));
         }
         let mut it = fields.into_iter();
-        let mut f = || -> Result<f64, String> { it.next().unwrap_or_default().parse::<f64>().map_err(|e| e.to_string()) };
+        let mut f =
+            || -> Result<f64, String> { it.next().unwrap_or_default().parse::<f64>().map_err(|e| e.to_string()) };
         let mut row = TelemetryRow { t: f()?, ..Default::default() };
         for v in row.eta.iter_mut().chain(row.nu.iter_mut()) {
             *v = f()?;
@@ -90,7 +93,14 @@ impl TelemetryRow {
         row.thrust = f()?;
         row.cross_track = f()?;
         row.segment = f()? as usize;
-        for v in row.d_true.iter_mut().chain(&mut row.d_hat).chain(&mut row.q_v).chain(&mut row.r_weight).chain(&mut row.command) {
+        for v in row
+            .d_true
+            .iter_mut()
+            .chain(&mut row.d_hat)
+            .chain(&mut row.q_v)
+            .chain(&mut row.r_weight)
+            .chain(&mut row.command)
+        {
             *v = f()?;
         }
         row.mpc_status = f()? as u32;

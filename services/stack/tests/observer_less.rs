@@ -17,7 +17,11 @@ fn fly(velocity: VelocitySource) -> (f64, f64) {
     let mut mission = Mission::new(config).unwrap();
     let (mut thrust, mut steps) = (0.0, 0.0);
     while let Some(record) = mission.step() {
-        assert!(record.row.eta.iter().chain(&record.row.nu).all(|v| v.is_finite()), "{velocity:?}: non-finite at t = {}", record.row.t);
+        assert!(
+            record.row.eta.iter().chain(&record.row.nu).all(|v| v.is_finite()),
+            "{velocity:?}: non-finite at t = {}",
+            record.row.t
+        );
         thrust += record.row.thrust;
         steps += 1.0;
     }
@@ -28,11 +32,26 @@ fn fly(velocity: VelocitySource) -> (f64, f64) {
 /// velocity 3.1 N, 425 m.
 #[test]
 fn without_observer_the_velocity_through_the_water_lets_the_mpc_fly_a_cross_current() {
-    assert_eq!(MissionConfig::new(Scenario::builtin("current120").unwrap(), ControllerKind::Mpc).velocity, VelocitySource::ThroughWater);
+    assert_eq!(
+        MissionConfig::new(Scenario::builtin("current120").unwrap(), ControllerKind::Mpc).velocity,
+        VelocitySource::ThroughWater
+    );
     let [water, ground] = std::thread::scope(|s| {
-        [VelocitySource::ThroughWater, VelocitySource::Measured].map(|v| s.spawn(move || fly(v))).map(|h| h.join().expect("a mission panicked"))
+        [VelocitySource::ThroughWater, VelocitySource::Measured]
+            .map(|v| s.spawn(move || fly(v)))
+            .map(|h| h.join().expect("a mission panicked"))
     });
     println!("through the water: {water:?}, ground velocity: {ground:?}");
-    assert!(water.0 > 8.0 && water.1 < 30.0, "through the water: mean thrust {:.1} N, max |e_y| {:.1} m", water.0, water.1);
-    assert!(ground.0 < 5.0 && ground.1 > 100.0, "ground velocity: mean thrust {:.1} N, max |e_y| {:.1} m", ground.0, ground.1);
+    assert!(
+        water.0 > 8.0 && water.1 < 30.0,
+        "through the water: mean thrust {:.1} N, max |e_y| {:.1} m",
+        water.0,
+        water.1
+    );
+    assert!(
+        ground.0 < 5.0 && ground.1 > 100.0,
+        "ground velocity: mean thrust {:.1} N, max |e_y| {:.1} m",
+        ground.0,
+        ground.1
+    );
 }

@@ -5,8 +5,8 @@
 //! cargo test --release -p eddy-stack --test paper_missions -- --ignored --nocapture
 //! ```
 
-use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use eddy_mpc::Prediction;
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 
 /// One mission's outcome.
 struct Outcome {
@@ -27,7 +27,11 @@ fn fly(scenario: &str, controller: ControllerKind, prediction: Prediction) -> Ou
     let mut time = 0.0;
     while let Some(record) = mission.step() {
         let t = record.times;
-        assert!(record.row.eta.iter().chain(&record.row.nu).all(|v| v.is_finite()), "{scenario}: diverged at {} s", record.row.t);
+        assert!(
+            record.row.eta.iter().chain(&record.row.nu).all(|v| v.is_finite()),
+            "{scenario}: diverged at {} s",
+            record.row.t
+        );
         ms.push((t.simulate + t.linearise + t.condense + t.qp).as_secs_f64() * 1e3);
         time = record.row.t;
     }
@@ -48,13 +52,16 @@ fn fly(scenario: &str, controller: ControllerKind, prediction: Prediction) -> Ou
 #[ignore = "three full missions per prediction: minutes"]
 fn fteso_mpc_current_aware_against_lumped() {
     let controller = ControllerKind::FtesoMpc;
-    println!("{controller}: scenario, prediction: RMSE m, max |e_y| m, completed, time s, failures, MPC median / max ms");
+    println!(
+        "{controller}: scenario, prediction: RMSE m, max |e_y| m, completed, time s, failures, MPC median / max ms"
+    );
     // The three scenarios of one prediction at a time, in parallel (the times are wall-clock).
     let runs: Vec<_> = [Prediction::CurrentEstimate, Prediction::LumpedDisturbance]
         .into_iter()
         .flat_map(|p| {
             std::thread::scope(|s| {
-                let handles: Vec<_> = Scenario::BUILTIN.iter().map(|&name| (name, s.spawn(move || fly(name, controller, p)))).collect();
+                let handles: Vec<_> =
+                    Scenario::BUILTIN.iter().map(|&name| (name, s.spawn(move || fly(name, controller, p)))).collect();
                 handles.into_iter().map(|(name, h)| (name, p, h.join().unwrap())).collect::<Vec<_>>()
             })
         })

@@ -2,8 +2,8 @@
 //! vehicle dives to the path and follows it, nothing goes non-finite, the actuators stay in
 //! their ranges, the MPC does not fail, and each observer beats the observer-less MPC.
 
-use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use eddy_model::ActuatorLimits;
+use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 
 const SECONDS: f64 = 300.0;
 

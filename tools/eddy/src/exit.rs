@@ -40,41 +40,26 @@ pub struct Failure {
 impl Failure {
     /// A configuration error found after parsing (a scenario file, a launch file).
     pub fn usage(error: anyhow::Error) -> Self {
-        Self {
-            code: USAGE,
-            error,
-        }
+        Self { code: USAGE, error }
     }
 
     pub fn run_name(error: anyhow::Error) -> Self {
-        Self {
-            code: RUN_NAME,
-            error,
-        }
+        Self { code: RUN_NAME, error }
     }
 
     pub fn process(error: anyhow::Error) -> Self {
-        Self {
-            code: PROCESS,
-            error,
-        }
+        Self { code: PROCESS, error }
     }
 
     pub fn output_dir(error: anyhow::Error) -> Self {
-        Self {
-            code: OUTPUT_DIR,
-            error,
-        }
+        Self { code: OUTPUT_DIR, error }
     }
 }
 
 /// Anything that goes wrong once the run has started is a runtime failure.
 impl From<anyhow::Error> for Failure {
     fn from(error: anyhow::Error) -> Self {
-        Self {
-            code: RUNTIME,
-            error,
-        }
+        Self { code: RUNTIME, error }
     }
 }
 

@@ -21,32 +21,20 @@ pub fn prepare_dir(dir: &Path, marker: &str, force: bool) -> Result<(), Failure>
         )));
     }
     fs::create_dir_all(dir)
-        .with_context(|| {
-            format!(
-                "--out {}: cannot create the output directory",
-                dir.display()
-            )
-        })
+        .with_context(|| format!("--out {}: cannot create the output directory", dir.display()))
         .map_err(Failure::output_dir)
 }
 
 /// Writes `rows` under `header`, one line each, every value in Rust's shortest round-trip
 /// form (`{}` of f64), so the file is deterministic and reads back bit for bit.
-pub fn write_csv<const N: usize>(
-    path: &Path,
-    header: &[&str; N],
-    rows: &[[f64; N]],
-) -> anyhow::Result<()> {
-    let mut out = BufWriter::new(
-        fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?,
-    );
+pub fn write_csv<const N: usize>(path: &Path, header: &[&str; N], rows: &[[f64; N]]) -> anyhow::Result<()> {
+    let mut out = BufWriter::new(fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?);
     writeln!(out, "{}", header.join(","))?;
     for row in rows {
         let line: Vec<String> = row.iter().map(f64::to_string).collect();
         writeln!(out, "{}", line.join(","))?;
     }
-    out.flush()
-        .with_context(|| format!("cannot write {}", path.display()))
+    out.flush().with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// Writes `value` as pretty-printed JSON, its fields in declaration order.

@@ -3,10 +3,7 @@
 
 /// A finite number (no range).
 pub fn finite(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number"))?;
+    let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
     if v.is_finite() {
         Ok(v)
     } else {
@@ -31,9 +28,7 @@ pub fn within(
 }
 
 /// A finite number greater than zero, in `unit`.
-pub fn positive(
-    unit: &'static str,
-) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+pub fn positive(unit: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
     move |s| {
         let v = finite(s)?;
         if v > 0.0 {

@@ -45,11 +45,7 @@ const X_LABEL_AREA: u32 = 40;
 const Y_LABEL_AREA: u32 = 70;
 
 /// Draws a `size` (width, height) pixel PNG at `path`: white background, then `draw`.
-pub fn png(
-    path: &Path,
-    size: (u32, u32),
-    draw: impl FnOnce(&Area) -> anyhow::Result<()>,
-) -> anyhow::Result<()> {
+pub fn png(path: &Path, size: (u32, u32), draw: impl FnOnce(&Area) -> anyhow::Result<()>) -> anyhow::Result<()> {
     static FONTS: Once = Once::new();
     FONTS.call_once(|| {
         let font = register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
@@ -58,27 +54,25 @@ pub fn png(
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
     draw(&root.margin(10, 10, 10, 10))?;
-    root.present()
-        .map_err(plot_error)
-        .with_context(|| format!("cannot write {}", path.display()))
+    root.present().map_err(plot_error).with_context(|| format!("cannot write {}", path.display()))
 }
 
 /// A track in the horizontal plane: each line's points are (East, North) in metres, drawn
 /// with one metre the same length on both axes.
 pub fn track(area: &Area, title: &str, lines: &[Line]) -> anyhow::Result<()> {
     let (x, y) = (padded(lines, |p| p.0), padded(lines, |p| p.1));
-    chart(
-        area,
-        title,
-        ("East (m)", "North (m)"),
-        |plot| equal_scale(x, y, plot),
-        lines,
-    )
+    chart(area, title, ("East (m)", "North (m)"), |plot| equal_scale(x, y, plot), lines)
 }
 
 /// A 3-D track: the path's (East, North) waypoints at `path_height` and the vehicle's points
 /// (East, height = −depth, North), in metres.
-pub fn track3d(area: &Area, title: &str, path_en: &[(f64, f64)], vehicle: &[(f64, f64, f64)], path_height: f64) -> anyhow::Result<()> {
+pub fn track3d(
+    area: &Area,
+    title: &str,
+    path_en: &[(f64, f64)],
+    vehicle: &[(f64, f64, f64)],
+    path_height: f64,
+) -> anyhow::Result<()> {
     let path: Vec<(f64, f64, f64)> = path_en.iter().map(|&(e, n)| (e, path_height, n)).collect();
     let all = || path.iter().chain(vehicle);
     let x = span(all().map(|p| p.0));
@@ -86,10 +80,8 @@ pub fn track3d(area: &Area, title: &str, path_en: &[(f64, f64)], vehicle: &[(f64
     let z = span(all().map(|p| p.2));
     let widen = |r: Range<f64>| r.start - 1.0..r.end + 1.0;
     let area = area.titled(title, ("sans-serif", CAPTION)).map_err(plot_error)?;
-    let mut chart = ChartBuilder::on(&area)
-        .margin(MARGIN)
-        .build_cartesian_3d(widen(x), widen(y), widen(z))
-        .map_err(plot_error)?;
+    let mut chart =
+        ChartBuilder::on(&area).margin(MARGIN).build_cartesian_3d(widen(x), widen(y), widen(z)).map_err(plot_error)?;
     chart.with_projection(|mut p| {
         p.pitch = 0.5;
         p.yaw = 0.6;
@@ -128,13 +120,7 @@ pub fn panels(area: &Area, panels: &[Panel], cols: usize) -> anyhow::Result<()> 
     for (cell, panel) in area.split_evenly((rows, cols)).iter().zip(panels) {
         let x = span(panel.lines.iter().flat_map(|l| &l.points).map(|p| p.0));
         let y = padded(&panel.lines, |p| p.1);
-        chart(
-            cell,
-            panel.title,
-            ("time (s)", panel.y_label),
-            |_| (x, y),
-            &panel.lines,
-        )?;
+        chart(cell, panel.title, ("time (s)", panel.y_label), |_| (x, y), &panel.lines)?;
     }
     Ok(())
 }
@@ -148,14 +134,9 @@ fn chart(
     ranges: impl FnOnce((u32, u32)) -> (Range<f64>, Range<f64>),
     lines: &[Line],
 ) -> anyhow::Result<()> {
-    let area = area
-        .titled(caption, ("sans-serif", CAPTION))
-        .map_err(plot_error)?;
+    let area = area.titled(caption, ("sans-serif", CAPTION)).map_err(plot_error)?;
     let (w, h) = area.dim_in_pixel();
-    let (x, y) = ranges((
-        w.saturating_sub(2 * MARGIN + Y_LABEL_AREA),
-        h.saturating_sub(2 * MARGIN + X_LABEL_AREA),
-    ));
+    let (x, y) = ranges((w.saturating_sub(2 * MARGIN + Y_LABEL_AREA), h.saturating_sub(2 * MARGIN + X_LABEL_AREA)));
     let mut chart = ChartBuilder::on(&area)
         .margin(MARGIN)
         .x_label_area_size(X_LABEL_AREA)
@@ -265,9 +246,7 @@ fn padded(lines: &[Line], pick: impl Fn(&(f64, f64)) -> f64) -> Range<f64> {
 
 /// min..max of `values` (0..0 when there are none).
 fn span(values: impl Iterator<Item = f64>) -> Range<f64> {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v), hi.max(v))
-    });
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     if lo <= hi {
         lo..hi
     } else {
@@ -312,10 +291,7 @@ mod tests {
 
     #[test]
     fn flat_data_get_a_visible_range() {
-        let lines = [Line {
-            label: "z",
-            points: vec![(0.0, 3.0), (1.0, 3.0)],
-        }];
+        let lines = [Line { label: "z", points: vec![(0.0, 3.0), (1.0, 3.0)] }];
         assert_eq!(padded(&lines, |p| p.1), 2.0..4.0);
         assert_eq!(padded(&lines, |p| p.0), -0.05..1.05);
     }

@@ -7,8 +7,8 @@ use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{bail, Context};
-use eddy_stack::{telemetry, MetricsSummary, Scenario, TelemetryRow};
 use eddy_mpc::{MpcStatus, PhaseTimes};
+use eddy_stack::{telemetry, MetricsSummary, Scenario, TelemetryRow};
 use serde::{Deserialize, Serialize};
 
 use crate::output;
@@ -142,7 +142,8 @@ impl MissionLog {
     }
 
     fn write_timeseries(&self, path: &Path) -> anyhow::Result<()> {
-        let mut out = BufWriter::new(fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?);
+        let mut out =
+            BufWriter::new(fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?);
         writeln!(out, "{}", telemetry::header())?;
         let mut line = String::with_capacity(1024);
         for row in &self.rows {
@@ -169,24 +170,42 @@ impl MissionLog {
     /// and the adaptive weights.
     fn plot(&self, dir: &Path) -> anyhow::Result<()> {
         let rows = &self.rows;
-        let series = |f: &dyn Fn(&TelemetryRow) -> f64| -> Vec<(f64, f64)> { rows.iter().map(|r| (r.t, f(r))).collect() };
+        let series =
+            |f: &dyn Fn(&TelemetryRow) -> f64| -> Vec<(f64, f64)> { rows.iter().map(|r| (r.t, f(r))).collect() };
         let path: Vec<(f64, f64)> = self.waypoints_en.iter().map(|p| (p[0], p[1])).collect();
         let track: Vec<(f64, f64)> = rows.iter().map(|r| (r.eta[1], r.eta[0])).collect();
         let title = format!("{} — {}", self.scenario, self.controller);
         plot::png(&dir.join("track.png"), (1000, 1000), |area| {
-            plot::track(area, &title, &[Line { label: "path", points: path.clone() }, Line { label: "vehicle", points: track.clone() }])
+            plot::track(
+                area,
+                &title,
+                &[Line { label: "path", points: path.clone() }, Line { label: "vehicle", points: track.clone() }],
+            )
         })?;
         let track3d: Vec<(f64, f64, f64)> = rows.iter().map(|r| (r.eta[1], -r.eta[2], r.eta[0])).collect();
-        plot::png(&dir.join("track3d.png"), (1000, 900), |area| plot::track3d(area, &title, &path, &track3d, -self.depth))?;
+        plot::png(&dir.join("track3d.png"), (1000, 900), |area| {
+            plot::track3d(area, &title, &path, &track3d, -self.depth)
+        })?;
         plot::png(&dir.join("cross_track.png"), (1400, 500), |area| {
-            plot::panels(area, &[Panel { title: "cross-track error e_y", y_label: "m", lines: vec![Line { label: "e_y", points: series(&|r| r.cross_track) }] }], 1)
+            plot::panels(
+                area,
+                &[Panel {
+                    title: "cross-track error e_y",
+                    y_label: "m",
+                    lines: vec![Line { label: "e_y", points: series(&|r| r.cross_track) }],
+                }],
+                1,
+            )
         })?;
         const DOF: [&str; 6] = ["x (north)", "y (east)", "z (down)", "φ (roll)", "θ (pitch)", "ψ (yaw)"];
         let disturbance: Vec<Panel> = (0..6)
             .map(|j| Panel {
                 title: DOF[j],
                 y_label: if j < 3 { "m/s²" } else { "rad/s²" },
-                lines: vec![Line { label: "d (truth)", points: series(&|r| r.d_true[j]) }, Line { label: "d̂", points: series(&|r| r.d_hat[j]) }],
+                lines: vec![
+                    Line { label: "d (truth)", points: series(&|r| r.d_true[j]) },
+                    Line { label: "d̂", points: series(&|r| r.d_hat[j]) },
+                ],
             })
             .collect();
         plot::png(&dir.join("disturbance.png"), (1600, 1200), |area| plot::panels(area, &disturbance, 2))?;
@@ -194,25 +213,40 @@ impl MissionLog {
             .map(|j| Panel {
                 title: DOF[j],
                 y_label: if j < 3 { "m" } else { "deg" },
-                lines: vec![Line { label: DOF[j], points: series(&|r| if j < 3 { r.eta[j] } else { r.eta[j].to_degrees() }) }],
+                lines: vec![Line {
+                    label: DOF[j],
+                    points: series(&|r| if j < 3 { r.eta[j] } else { r.eta[j].to_degrees() }),
+                }],
             })
             .collect();
         plot::png(&dir.join("states.png"), (1600, 1200), |area| plot::panels(area, &states, 2))?;
         let energy = [
-            Panel { title: "total energy E_total (Eq. 19)", y_label: "J", lines: vec![Line { label: "E_total", points: series(&|r| r.e_total) }] },
-            Panel { title: "steering effort E_steer (Eq. 18)", y_label: "rad²·s", lines: vec![Line { label: "E_steer", points: series(&|r| r.e_steer) }] },
+            Panel {
+                title: "total energy E_total (Eq. 19)",
+                y_label: "J",
+                lines: vec![Line { label: "E_total", points: series(&|r| r.e_total) }],
+            },
+            Panel {
+                title: "steering effort E_steer (Eq. 18)",
+                y_label: "rad²·s",
+                lines: vec![Line { label: "E_steer", points: series(&|r| r.e_steer) }],
+            },
         ];
         plot::png(&dir.join("energy.png"), (1400, 900), |area| plot::panels(area, &energy, 1))?;
         let weights = [
             Panel {
                 title: "velocity weights Q_v (Eq. 13)",
                 y_label: "",
-                lines: (0..3).map(|j| Line { label: ["Q_v,11", "Q_v,22", "Q_v,33"][j], points: series(&|r| r.q_v[j]) }).collect(),
+                lines: (0..3)
+                    .map(|j| Line { label: ["Q_v,11", "Q_v,22", "Q_v,33"][j], points: series(&|r| r.q_v[j]) })
+                    .collect(),
             },
             Panel {
                 title: "input weights R (Eq. 14)",
                 y_label: "",
-                lines: (0..3).map(|j| Line { label: ["R thrust", "R δ_s", "R δ_r"][j], points: series(&|r| r.r_weight[j]) }).collect(),
+                lines: (0..3)
+                    .map(|j| Line { label: ["R thrust", "R δ_s", "R δ_r"][j], points: series(&|r| r.r_weight[j]) })
+                    .collect(),
             },
         ];
         plot::png(&dir.join("weights.png"), (1400, 900), |area| plot::panels(area, &weights, 1))

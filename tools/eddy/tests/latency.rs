@@ -42,7 +42,8 @@ impl Stack {
     fn node(&mut self, role: &str, extra: &[&str]) {
         let mission = ["--scenario", "current30", "--controller", "fteso-mpc", "--mode", "realtime"];
         let duration = DURATION_S.to_string();
-        let child = self.eddy(&["node", role]).args(mission).args(["--duration", &duration]).args(extra).spawn().unwrap();
+        let child =
+            self.eddy(&["node", role]).args(mission).args(["--duration", &duration]).args(extra).spawn().unwrap();
         self.children.push(child);
     }
 }

@@ -26,11 +26,7 @@ fn stderr(o: &Output) -> String {
 }
 
 fn csv_rows(out: &Path) -> Vec<String> {
-    fs::read_to_string(out.join("timeseries.csv"))
-        .unwrap()
-        .lines()
-        .map(String::from)
-        .collect()
+    fs::read_to_string(out.join("timeseries.csv")).unwrap().lines().map(String::from).collect()
 }
 
 #[test]
@@ -40,16 +36,10 @@ fn short_run_writes_csv_png_and_summary() {
     assert!(o.status.success(), "{}", stderr(&o));
     let rows = csv_rows(&tmp.out());
     assert_eq!(rows[0], HEADER);
-    assert_eq!(
-        rows.len(),
-        1 + (2.0 / 0.05) as usize + 1,
-        "header + one row per period from t = 0"
-    );
+    assert_eq!(rows.len(), 1 + (2.0 / 0.05) as usize + 1, "header + one row per period from t = 0");
     assert!(rows[1].starts_with("0,0,0,0,0,0,0,1.5436,"), "{}", rows[1]);
     assert!(rows.last().unwrap().starts_with("2,"));
-    assert!(rows[1..]
-        .iter()
-        .all(|r| r.split(',').count() == 16 && r.split(',').all(|v| v.parse::<f64>().is_ok())));
+    assert!(rows[1..].iter().all(|r| r.split(',').count() == 16 && r.split(',').all(|v| v.parse::<f64>().is_ok())));
     let png = fs::read(tmp.out().join("maneuver.png")).unwrap();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"));
     let summary: serde_json::Value =
@@ -62,16 +52,7 @@ fn short_run_writes_csv_png_and_summary() {
 #[test]
 fn runs_are_deterministic() {
     let tmp = TempDir::new("determinism");
-    let args = [
-        "--duration",
-        "1",
-        "--stern",
-        "5",
-        "--current-speed",
-        "1",
-        "--current-dir",
-        "45",
-    ];
+    let args = ["--duration", "1", "--stern", "5", "--current-speed", "1", "--current-dir", "45"];
     let (a, b) = (tmp.0.join("a"), tmp.0.join("b"));
     assert!(maneuver(&a, &args).status.success());
     assert!(maneuver(&b, &args).status.success());
@@ -91,20 +72,11 @@ fn invalid_flags_are_refused_before_anything_runs() {
         (&["--rudder", "-20.5"], &["--rudder", "-20 … 20 deg"]),
         (&["--buoyancy", "0"], &["--buoyancy", "greater than 0 N"]),
         (&["--buoyancy", "-306"], &["--buoyancy", "greater than 0 N"]),
-        (
-            &["--current-speed", "-1", "--current-dir", "0"],
-            &["--current-speed", "0 … 5 m/s"],
-        ),
-        (
-            &["--current-speed", "6", "--current-dir", "0"],
-            &["--current-speed", "0 … 5 m/s"],
-        ),
+        (&["--current-speed", "-1", "--current-dir", "0"], &["--current-speed", "0 … 5 m/s"]),
+        (&["--current-speed", "6", "--current-dir", "0"], &["--current-speed", "0 … 5 m/s"]),
         (&["--current-speed", "1"], &["--current-dir"]),
         (&["--current-dir", "90"], &["--current-speed"]),
-        (
-            &["--current-speed", "1", "--current-dir", "90", "--vortex"],
-            &["--vortex"],
-        ),
+        (&["--current-speed", "1", "--current-dir", "90", "--vortex"], &["--vortex"]),
         (&["--bogus"], &["--bogus"]),
     ];
     let tmp = TempDir::new("invalid");
@@ -115,47 +87,29 @@ fn invalid_flags_are_refused_before_anything_runs() {
         for e in *expected {
             assert!(msg.contains(e), "{args:?}: message lacks {e:?}: {msg}");
         }
-        assert!(
-            !tmp.out().exists(),
-            "{args:?} wrote into the output directory"
-        );
+        assert!(!tmp.out().exists(), "{args:?} wrote into the output directory");
     }
 }
 
 #[test]
 fn earlier_results_are_kept_unless_forced() {
     let tmp = TempDir::new("force");
-    assert!(maneuver(&tmp.out(), &["--duration", "0.1"])
-        .status
-        .success());
+    assert!(maneuver(&tmp.out(), &["--duration", "0.1"]).status.success());
     let first = csv_rows(&tmp.out());
     assert_eq!(first.len(), 1 + 3);
 
     let o = maneuver(&tmp.out(), &["--duration", "0.2"]);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("--out") && stderr(&o).contains("--force"),
-        "{}",
-        stderr(&o)
-    );
-    assert_eq!(
-        csv_rows(&tmp.out()),
-        first,
-        "the refused run changed the results"
-    );
+    assert!(stderr(&o).contains("--out") && stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(csv_rows(&tmp.out()), first, "the refused run changed the results");
 
-    assert!(maneuver(&tmp.out(), &["--duration", "0.2", "--force"])
-        .status
-        .success());
+    assert!(maneuver(&tmp.out(), &["--duration", "0.2", "--force"]).status.success());
     assert_eq!(csv_rows(&tmp.out()).len(), 1 + 5);
 }
 
 #[test]
 fn help_documents_the_exit_codes() {
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_eddy"))
-        .args(["maneuver", "--help"])
-        .output()
-        .unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_eddy")).args(["maneuver", "--help"]).output().unwrap();
     assert!(o.status.success());
     let help = String::from_utf8_lossy(&o.stdout);
     for text in ["Exit codes:", "--thrust <N>", "--force", "timeseries.csv"] {

@@ -21,7 +21,8 @@ fn mission(out: &Path, args: &[&str]) -> Output {
 
 /// metrics.json without its wall-clock field.
 fn metrics_without_timing(dir: &Path) -> serde_json::Value {
-    let mut v: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     v.as_object_mut().unwrap().remove("solve_ms");
     v
 }
@@ -42,8 +43,25 @@ fn the_same_mission_twice_gives_byte_identical_results() {
         assert!(a.join(format!("{png}.png")).exists(), "{png}.png missing");
     }
     let m = metrics_without_timing(&a);
-    for key in ["scenario", "controller", "completed", "mission_time_s", "steps", "rmse_m", "iae_ms", "max_cross_track_m",
-        "depth_rmse_m", "e_prop_j", "e_steer_rad2s", "e_total_j", "eta_prop", "k_s", "sqp_iterations_mean", "mpc_failures", "mpc_budget_cycles"] {
+    for key in [
+        "scenario",
+        "controller",
+        "completed",
+        "mission_time_s",
+        "steps",
+        "rmse_m",
+        "iae_ms",
+        "max_cross_track_m",
+        "depth_rmse_m",
+        "e_prop_j",
+        "e_steer_rad2s",
+        "e_total_j",
+        "eta_prop",
+        "k_s",
+        "sqp_iterations_mean",
+        "mpc_failures",
+        "mpc_budget_cycles",
+    ] {
         assert!(m.get(key).is_some(), "metrics.json lacks {key}");
     }
 }
@@ -51,7 +69,9 @@ fn the_same_mission_twice_gives_byte_identical_results() {
 #[test]
 fn a_scenario_file_with_a_wrong_key_or_value_is_refused_by_name() {
     let tmp = TempDir::new("mission-bad-scenario");
-    for (text, named) in [("depht_m = 40\n", "depht_m"), ("duration_s = -5\n", "duration_s"), ("[current]\nkind = \"tidal\"\n", "tidal")] {
+    for (text, named) in
+        [("depht_m = 40\n", "depht_m"), ("duration_s = -5\n", "duration_s"), ("[current]\nkind = \"tidal\"\n", "tidal")]
+    {
         let file = tmp.out().with_extension("toml");
         fs::create_dir_all(file.parent().unwrap()).unwrap();
         fs::write(&file, text).unwrap();

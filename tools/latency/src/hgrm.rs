@@ -73,7 +73,12 @@ pub fn write(h: &Histogram<u64>, unit_ratio: f64) -> String {
     let scaled = |x: f64| x / unit_ratio;
     let max = if h.is_empty() { 0.0 } else { scaled(h.max() as f64) };
     let sub_buckets = (2 * 10_u64.pow(h.sigfig().into())).next_power_of_two();
-    let _ = writeln!(out, "#[Mean    = {:>12.digits$}, StdDeviation   = {:>12.digits$}]", scaled(h.mean()), scaled(h.stdev()));
+    let _ = writeln!(
+        out,
+        "#[Mean    = {:>12.digits$}, StdDeviation   = {:>12.digits$}]",
+        scaled(h.mean()),
+        scaled(h.stdev())
+    );
     let _ = writeln!(out, "#[Max     = {max:>12.digits$}, Total count    = {:>12}]", h.len());
     let _ = writeln!(out, "#[Buckets = {:>12}, SubBuckets     = {sub_buckets:>12}]", h.buckets());
     out
@@ -173,7 +178,10 @@ mod tests {
 
     #[test]
     fn broken_text_is_rejected() {
-        assert_eq!(parse("  1.0 0.5\n"), Err(HgrmError::Line { line: 1, reason: "expected 3 or 4 columns in \"1.0 0.5\"".into() }));
+        assert_eq!(
+            parse("  1.0 0.5\n"),
+            Err(HgrmError::Line { line: 1, reason: "expected 3 or 4 columns in \"1.0 0.5\"".into() })
+        );
         assert_eq!(parse("  1.0 0.5 1 2.0\n"), Err(HgrmError::Missing("Mean")));
     }
 }

@@ -220,7 +220,13 @@ impl Recorder {
             }
         }
         let missed = self.missed(c);
-        let measured = reach(&stamps).map(|(ns, stage)| WorstCycle { seq: c.header.seq, sim_time_s: c.header.sim_time_s, stage, ns, missed });
+        let measured = reach(&stamps).map(|(ns, stage)| WorstCycle {
+            seq: c.header.seq,
+            sim_time_s: c.header.sim_time_s,
+            stage,
+            ns,
+            missed,
+        });
         self.swaps.cycle(Closed { seq: c.header.seq, missed, measured }, c.header.generation, c.header.sim_time_s);
         let Some(cycle) = measured else { return };
         let worst = &mut self.recording.worst;
@@ -232,5 +238,9 @@ impl Recorder {
 
 /// The stamps of a cycle whose command came late: the command's, up to its publication.
 fn late(c: &Cycle, command: StageStamps) -> StageStamps {
-    StageStamps { measurement_published_ns: c.header.stamps.measurement_published_ns, command_received_ns: 0, ..command }
+    StageStamps {
+        measurement_published_ns: c.header.stamps.measurement_published_ns,
+        command_received_ns: 0,
+        ..command
+    }
 }

@@ -6,8 +6,8 @@ use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
 use crate::recorder::{Recording, WorstCycle};
-use crate::swap::SwapWindow;
 use crate::stage::Stage;
+use crate::swap::SwapWindow;
 
 /// Version of the `latency.json` layout.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -103,7 +103,13 @@ impl Worst {
     }
 
     fn line(&self) -> String {
-        format!("seq {} at t = {:.2} s, {:.1} µs, longest stage {}", self.seq, self.sim_time_s, self.us, self.stage.name())
+        format!(
+            "seq {} at t = {:.2} s, {:.1} µs, longest stage {}",
+            self.seq,
+            self.sim_time_s,
+            self.us,
+            self.stage.name()
+        )
     }
 }
 
@@ -126,7 +132,14 @@ impl SwapReport {
         let worst = self.worst.as_ref().map_or_else(|| "none measured".to_owned(), Worst::line);
         format!(
             "swap at seq {} (t = {:.2} s), generation {} → {}: cycles {} … {}, {} recorded, {} missed; worst {worst}",
-            self.seq, self.sim_time_s, self.from_generation, self.to_generation, self.first_seq, self.last_seq, self.cycles, self.misses
+            self.seq,
+            self.sim_time_s,
+            self.from_generation,
+            self.to_generation,
+            self.first_seq,
+            self.last_seq,
+            self.cycles,
+            self.misses
         )
     }
 }
@@ -185,8 +198,14 @@ impl Report {
     /// The terminal summary: one row per stage, then the counts and the worst cycle.
     pub fn table(&self) -> String {
         let mut lines = vec![
-            format!("latency of run {} ({}, {} cycles, budget {} ms)", self.provenance.run, self.mode, self.cycles, self.budget_ms),
-            format!("{:<17}{:>8}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}  (µs)", "stage", "count", "mean", "p50", "p90", "p99", "p99.9", "p99.99", "max"),
+            format!(
+                "latency of run {} ({}, {} cycles, budget {} ms)",
+                self.provenance.run, self.mode, self.cycles, self.budget_ms
+            ),
+            format!(
+                "{:<17}{:>8}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}{:>10}  (µs)",
+                "stage", "count", "mean", "p50", "p90", "p99", "p99.9", "p99.99", "max"
+            ),
         ];
         for (stage, s) in &self.stages {
             let values = [s.mean_us, s.p50_us, s.p90_us, s.p99_us, s.p999_us, s.p9999_us, s.max_us];
@@ -195,7 +214,13 @@ impl Report {
         }
         lines.push(format!(
             "misses {}, failsafe cycles {} ({} never answered), lost {}, duplicated {}, out of order {}, rejected {}",
-            self.misses, self.failsafe_cycles, self.unanswered_cycles, self.lost_samples, self.duplicate_samples, self.out_of_order_samples, self.rejected_samples
+            self.misses,
+            self.failsafe_cycles,
+            self.unanswered_cycles,
+            self.lost_samples,
+            self.duplicate_samples,
+            self.out_of_order_samples,
+            self.rejected_samples
         ));
         lines.push(match &self.worst {
             Some(w) => format!("worst cycle: {}", w.line()),

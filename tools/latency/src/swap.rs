@@ -107,7 +107,13 @@ mod tests {
     use crate::Stage;
 
     fn cycle(seq: u64, us: u64) -> Closed {
-        let measured = (us > 0).then_some(WorstCycle { seq, sim_time_s: seq as f64 * 0.05, stage: Stage::Cycle, ns: us * 1000, missed: false });
+        let measured = (us > 0).then_some(WorstCycle {
+            seq,
+            sim_time_s: seq as f64 * 0.05,
+            stage: Stage::Cycle,
+            ns: us * 1000,
+            missed: false,
+        });
         Closed { seq, missed: us == 0, measured }
     }
 
@@ -115,11 +121,17 @@ mod tests {
     fn each_hand_over_gets_the_worst_cycle_around_it() {
         let mut windows = SwapWindows::default();
         for seq in 0..300 {
-            let generation = if seq < 100 { 1 } else if seq < 200 { 2 } else { 3 };
+            let generation = if seq < 100 {
+                1
+            } else if seq < 200 {
+                2
+            } else {
+                3
+            };
             let us = match seq {
-                50 => 900,  // before the first window
-                90 => 800,  // inside it, before the hand-over
-                215 => 700, // inside the second, after the hand-over
+                50 => 900,      // before the first window
+                90 => 800,      // inside it, before the hand-over
+                215 => 700,     // inside the second, after the hand-over
                 190 | 210 => 0, // without a command: missed
                 _ => 100,
             };
@@ -130,6 +142,9 @@ mod tests {
         assert_eq!((w[0].seq, w[0].from_generation, w[0].to_generation, w[0].first, w[0].last), (100, 1, 2, 60, 120));
         assert_eq!(w[0].cycles, 61);
         assert_eq!(w[0].worst.map(|c| c.seq), Some(90));
-        assert_eq!((w[1].seq, w[1].to_generation, w[1].worst.map(|c| c.seq), w[1].misses, w[1].cycles), (200, 3, Some(215), 2, 61));
+        assert_eq!(
+            (w[1].seq, w[1].to_generation, w[1].worst.map(|c| c.seq), w[1].misses, w[1].cycles),
+            (200, 3, Some(215), 2, 61)
+        );
     }
 }

@@ -36,7 +36,11 @@ fn complete(seq: u64, offsets: [u64; 6]) -> Cycle {
 fn missed(seq: u64) -> Cycle {
     let mut only_measured = [None; 6];
     only_measured[0] = Some(0);
-    Cycle { header: header(seq, stamps(seq, only_measured)), flags: Cycle::FAILSAFE | Cycle::MISSED | Cycle::REALTIME, reserved: 0 }
+    Cycle {
+        header: header(seq, stamps(seq, only_measured)),
+        flags: Cycle::FAILSAFE | Cycle::MISSED | Cycle::REALTIME,
+        reserved: 0,
+    }
 }
 
 /// The command of cycle `seq` as the MPC published it (no `command_received_ns`).
@@ -167,4 +171,3 @@ fn invalid_samples_are_rejected_and_counted() {
     assert_eq!((r.cycles, r.rejected_samples), (0, 2));
     assert!(r.worst.is_none() && !r.over_budget());
 }
-

@@ -51,10 +51,22 @@ fn hgrm_files_read_back_with_the_json_maximum() {
 
 #[test]
 fn json_has_the_documented_fields_and_reads_back() {
-    let report = Report::new(&recording(), 50.0, Provenance { git_commit: "c".into(), config_hash: None, run: "r".into() });
+    let report =
+        Report::new(&recording(), 50.0, Provenance { git_commit: "c".into(), config_hash: None, run: "r".into() });
     let text = serde_json::to_string_pretty(&report).unwrap();
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for key in ["schema_version", "git_commit", "config_hash", "mode", "cycles", "budget_ms", "misses", "worst", "lost_samples", "stages"] {
+    for key in [
+        "schema_version",
+        "git_commit",
+        "config_hash",
+        "mode",
+        "cycles",
+        "budget_ms",
+        "misses",
+        "worst",
+        "lost_samples",
+        "stages",
+    ] {
         assert!(json.get(key).is_some(), "no {key} in {text}");
     }
     for key in ["seq", "sim_time_s", "stage", "us"] {

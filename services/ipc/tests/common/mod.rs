@@ -69,10 +69,7 @@ pub fn run_files(run: &RunName) -> Vec<String> {
     let mut files: Vec<String> = fs::read_dir("/dev/shm")
         .expect("listing /dev/shm")
         .map(|e| e.expect("reading /dev/shm").path())
-        .filter(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with(&run.prefix()))
-        })
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with(&run.prefix())))
         .map(|p| p.display().to_string())
         .collect();
     collect_tree(&run.root_path(), &mut files);

@@ -39,7 +39,14 @@ impl Remus100 {
     }
 
     /// ∂F/∂[Θ; ν] and ∂F/∂u of the force sum F of Eq. (3) (M ν̇ = F).
-    fn force_jacobians(&self, att: &Attitude, current_turn: &Matrix3<f64>, nu: &Vector6<f64>, act: &Actuators, v_c: &Vector3<f64>) -> (SMatrix<f64, 6, 9>, SMatrix<f64, 6, 3>) {
+    fn force_jacobians(
+        &self,
+        att: &Attitude,
+        current_turn: &Matrix3<f64>,
+        nu: &Vector6<f64>,
+        act: &Actuators,
+        v_c: &Vector3<f64>,
+    ) -> (SMatrix<f64, 6, 9>, SMatrix<f64, 6, 3>) {
         let nu_c = body_current(att, v_c);
         let nu_r = nu - nu_c;
         let hydro = self.hydrodynamic_jacobian(&nu_r, act);
@@ -98,7 +105,8 @@ impl Remus100 {
         let (sf, cf, st, ct) = (att.sf, att.cf, att.st, att.ct);
         let [xg, yg, zg] = c.r_g;
         let [xb, yb, zb] = c.r_b;
-        let (mx, my, mz) = (xg * c.weight - xb * c.buoyancy, yg * c.weight - yb * c.buoyancy, zg * c.weight - zb * c.buoyancy);
+        let (mx, my, mz) =
+            (xg * c.weight - xb * c.buoyancy, yg * c.weight - yb * c.buoyancy, zg * c.weight - zb * c.buoyancy);
         #[rustfmt::skip]
         let j = -SMatrix::<f64, 6, 3>::from_row_slice(&[
             0.0, wb * ct, 0.0,
@@ -156,7 +164,11 @@ mod tests {
     /// The state coordinates of `wrt_state`'s columns: η indices 3..6, then ν.
     fn perturbed(x: &State, col: usize, h: f64) -> State {
         let mut y = *x;
-        if col < 3 { y.eta[3 + col] += h } else { y.nu[col - 3] += h }
+        if col < 3 {
+            y.eta[3 + col] += h
+        } else {
+            y.nu[col - 3] += h
+        }
         y
     }
 
@@ -165,7 +177,10 @@ mod tests {
     #[test]
     fn analytic_jacobians_match_central_differences() {
         let model = Remus100::new(Remus100Params::default());
-        let x = State { eta: Vector6::new(10.0, -5.0, 40.0, 0.2, -0.3, 1.1), nu: Vector6::new(1.6, 0.3, -0.2, 0.1, -0.15, 0.25) };
+        let x = State {
+            eta: Vector6::new(10.0, -5.0, 40.0, 0.2, -0.3, 1.1),
+            nu: Vector6::new(1.6, 0.3, -0.2, 0.1, -0.15, 0.25),
+        };
         let act = Actuators::new(30.0, 0.1, -0.2);
         let v_c = Vector3::new(0.8, 1.2, 0.1);
         let jac = model.derivative_jacobian(&x, &act, &v_c);
@@ -173,13 +188,20 @@ mod tests {
         let h = 1e-6;
         let scale = jac.wrt_state.abs().max().max(jac.wrt_actuators.abs().max());
         for col in 0..9 {
-            let numeric = (flat(model.derivative(&perturbed(&x, col, h), &act, &v_c)) - flat(model.derivative(&perturbed(&x, col, -h), &act, &v_c))) / (2.0 * h);
+            let numeric = (flat(model.derivative(&perturbed(&x, col, h), &act, &v_c))
+                - flat(model.derivative(&perturbed(&x, col, -h), &act, &v_c)))
+                / (2.0 * h);
             let err = (numeric - jac.wrt_state.column(col)).abs().max();
             assert!(err < 1e-6 * scale, "state column {col}: {err} (scale {scale})");
         }
         for col in 0..3 {
-            let shift = |h: f64| { let mut a = act.to_array(); a[col] += h; Actuators::from_array(a) };
-            let numeric = (flat(model.derivative(&x, &shift(h), &v_c)) - flat(model.derivative(&x, &shift(-h), &v_c))) / (2.0 * h);
+            let shift = |h: f64| {
+                let mut a = act.to_array();
+                a[col] += h;
+                Actuators::from_array(a)
+            };
+            let numeric = (flat(model.derivative(&x, &shift(h), &v_c)) - flat(model.derivative(&x, &shift(-h), &v_c)))
+                / (2.0 * h);
             let err = (numeric - jac.wrt_actuators.column(col)).abs().max();
             assert!(err < 1e-6 * scale, "actuator column {col}: {err} (scale {scale})");
         }
@@ -193,7 +215,10 @@ mod tests {
         let (phi, theta, h) = (0.3, -0.4, 1e-6);
         let j = att(phi, theta).body_rates_jacobian(&rates);
         let d_phi = (att(phi + h, theta).euler_rates_inv() - att(phi - h, theta).euler_rates_inv()) * rates / (2.0 * h);
-        let d_theta = (att(phi, theta + h).euler_rates_inv() - att(phi, theta - h).euler_rates_inv()) * rates / (2.0 * h);
-        assert!((j.column(0) - d_phi).norm() < 1e-9 && (j.column(1) - d_theta).norm() < 1e-9 && j.column(2).norm() == 0.0);
+        let d_theta =
+            (att(phi, theta + h).euler_rates_inv() - att(phi, theta - h).euler_rates_inv()) * rates / (2.0 * h);
+        assert!(
+            (j.column(0) - d_phi).norm() < 1e-9 && (j.column(1) - d_theta).norm() < 1e-9 && j.column(2).norm() == 0.0
+        );
     }
 }

@@ -27,9 +27,9 @@ use std::io::Write as _;
 use std::time::{Duration, Instant};
 
 use eddy_ipc::{StackSettings, Wakeable};
+use eddy_model::kinematics::eta_dot;
 use eddy_runtime::{exit, ClockMode, Fault, NodeArgs, Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement, Sample};
-use eddy_model::kinematics::eta_dot;
 use nalgebra::Vector6;
 
 /// Run the MPC service.
@@ -147,7 +147,9 @@ impl Cycle {
     fn offer_measurement(&mut self, m: &Measurement) {
         if m.validate().is_err() {
             self.refused.invalid_measurements += 1;
-        } else if self.done.is_none_or(|d| m.header.seq > d) && self.measurement.is_none_or(|(p, _)| m.header.seq > p.header.seq) {
+        } else if self.done.is_none_or(|d| m.header.seq > d)
+            && self.measurement.is_none_or(|(p, _)| m.header.seq > p.header.seq)
+        {
             self.measurement = Some((*m, Instant::now()));
         } else {
             self.refused.old_measurements += 1;
@@ -161,7 +163,8 @@ impl Cycle {
         }
         if !e.in_charge() {
             let announced = e.flags & Estimate::TAKEOVER != 0 && e.header.generation > self.generation;
-            let abandoned = e.flags & Estimate::ABANDON != 0 && self.takeover.is_some_and(|(g, _)| g == e.header.generation);
+            let abandoned =
+                e.flags & Estimate::ABANDON != 0 && self.takeover.is_some_and(|(g, _)| g == e.header.generation);
             if announced || abandoned {
                 self.takeover = announced.then_some((e.header.generation, e.header.seq));
             }

@@ -74,7 +74,15 @@ impl Predictor {
             let ramp = ActuatorRamp::new(&self.limits, traj.actuators[i], commands[j]);
             let mut x = traj.states[i];
             for s in 0..substeps {
-                x = self.rk4_sensitivity(&x, f64::from(s) * h, h, &ramp, &commands[j], &mut sens.columns[..n], &mut sens.state[..n]);
+                x = self.rk4_sensitivity(
+                    &x,
+                    f64::from(s) * h,
+                    h,
+                    &ramp,
+                    &commands[j],
+                    &mut sens.columns[..n],
+                    &mut sens.state[..n],
+                );
             }
             traj.states[i + 1] = x;
             traj.actuators[i + 1] = ramp.at(self.dt);
@@ -150,15 +158,23 @@ mod tests {
     /// both disturbance frames, on either grid.
     #[test]
     fn the_sensitivity_pass_predicts_the_same_trajectory() {
-        let x0 = State { eta: Vector6::new(0.0, 0.0, 45.0, 0.05, -0.1, 0.4), nu: Vector6::new(1.8, 0.2, -0.1, 0.02, 0.01, -0.03) };
+        let x0 = State {
+            eta: Vector6::new(0.0, 0.0, 45.0, 0.05, -0.1, 0.4),
+            nu: Vector6::new(1.8, 0.2, -0.1, 0.02, 0.01, -0.03),
+        };
         let a0 = Actuators::new(8.0, 0.05, -0.05);
         for frame in [DisturbanceFrame::Body, DisturbanceFrame::Earth] {
             for substeps in [1, 2] {
-                let config = MpcConfig { prediction: Prediction::LumpedDisturbance, disturbance_frame: frame, ..MpcConfig::default() };
+                let config = MpcConfig {
+                    prediction: Prediction::LumpedDisturbance,
+                    disturbance_frame: frame,
+                    ..MpcConfig::default()
+                };
                 let mut predictor = Predictor::new(Remus100::new(Remus100Params::default()), &config);
                 predictor.set_disturbance(&Vector6::new(0.2, -0.5, 0.1, 0.3, -0.1, 0.2), &Vector3::zeros(), &x0, &a0);
                 let moves = Moves::new(&config);
-                let commands: Vec<Actuators> = (0..config.n_c).map(|j| Actuators::new(10.0 + j as f64, 0.1 - 0.05 * j as f64, 0.2)).collect();
+                let commands: Vec<Actuators> =
+                    (0..config.n_c).map(|j| Actuators::new(10.0 + j as f64, 0.1 - 0.05 * j as f64, 0.2)).collect();
                 let (mut plain, mut with_sens) = (Trajectory::new(config.n_p), Trajectory::new(config.n_p));
                 for t in [&mut plain, &mut with_sens] {
                     t.states[0] = x0;
@@ -167,7 +183,14 @@ mod tests {
                 predictor.simulate(&mut plain, 0, substeps, &commands, |i| moves.move_of_step(i));
                 let mut sens = Sensitivities::new(3 * config.n_c);
                 let mut steps = 0;
-                predictor.simulate_sensitivities(&mut with_sens, substeps, &commands, &moves, &mut sens, |_, _, _, _| steps += 1);
+                predictor.simulate_sensitivities(
+                    &mut with_sens,
+                    substeps,
+                    &commands,
+                    &moves,
+                    &mut sens,
+                    |_, _, _, _| steps += 1,
+                );
                 assert_eq!(steps, config.n_p);
                 assert_eq!(plain.states, with_sens.states, "{frame:?}, {substeps} sub-steps");
                 assert_eq!(plain.actuators, with_sens.actuators, "{frame:?}, {substeps} sub-steps");

@@ -2,8 +2,8 @@
 #![allow(dead_code)] // each test binary uses a part of these helpers
 
 use eddy_guidance::{Guidance, Path};
-use eddy_mpc::{CurrentEstimation, CurrentEstimator, Mpc, MpcConfig, MpcInput, MpcOutput, RefPoint};
 use eddy_model::{ActuatorRamp, Actuators, Remus100, Remus100Params, State};
+use eddy_mpc::{CurrentEstimation, CurrentEstimator, Mpc, MpcConfig, MpcInput, MpcOutput, RefPoint};
 use eddy_simulator::{ConstantCurrent, Plant, PlantConfig};
 use nalgebra::{Vector2, Vector6};
 
@@ -28,7 +28,8 @@ pub fn line_reference(x: &State, config: &MpcConfig) -> Vec<RefPoint> {
 
 /// On the line at depth, heading north at `SPEED`, thrust at the still-water cruise value.
 pub fn plant_on_line() -> Plant {
-    let start = State { eta: Vector6::new(0.0, 0.0, DEPTH, 0.0, 0.0, 0.0), nu: Vector6::new(SPEED, 0.0, 0.0, 0.0, 0.0, 0.0) };
+    let start =
+        State { eta: Vector6::new(0.0, 0.0, DEPTH, 0.0, 0.0, 0.0), nu: Vector6::new(SPEED, 0.0, 0.0, 0.0, 0.0, 0.0) };
     let cruise = Actuators::new(1.62 * SPEED * SPEED, 0.0, 0.0);
     Plant::new(Remus100Params::default(), PlantConfig::default(), start).with_actuators(cruise)
 }
@@ -37,7 +38,13 @@ pub fn plant_on_line() -> Plant {
 /// origin at `DEPTH`, with the crate's guidance at `SPEED`. When `exact`, d̂ is the plant's true
 /// disturbance and V̂_c the current estimator's from it (no observer lag, σ_d = 0.1 m/s²: a
 /// 30th of a real observer's error); otherwise both are zero. Calls `each` with every output, the plant after its step and the cross-track error.
-pub fn closed_loop(mpc: &mut Mpc, current: &ConstantCurrent, exact: bool, seconds: f64, mut each: impl FnMut(&MpcOutput, &Plant, f64)) {
+pub fn closed_loop(
+    mpc: &mut Mpc,
+    current: &ConstantCurrent,
+    exact: bool,
+    seconds: f64,
+    mut each: impl FnMut(&MpcOutput, &Plant, f64),
+) {
     let nominal = nominal();
     let mut plant = plant_on_line();
     let exact_d = CurrentEstimation { d_noise: 0.1, ..CurrentEstimation::default() };

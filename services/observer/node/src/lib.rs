@@ -12,12 +12,12 @@ mod resume;
 use std::collections::VecDeque;
 
 use eddy_ipc::{Outbox, StackSettings};
-use eddy_stack::stage::ObserverStage;
-use eddy_stack::swap::shadow_fault;
-use eddy_stack::MissionConfig;
 use eddy_observer::ObserverKind;
 use eddy_runtime::{exit, Fault, NodeArgs, Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Estimate, Measurement, Sample};
+use eddy_stack::stage::ObserverStage;
+use eddy_stack::swap::shadow_fault;
+use eddy_stack::MissionConfig;
 
 pub use resume::{parse_resume, resume_text};
 
@@ -109,7 +109,8 @@ fn run(args: &Args) -> Result<(), Fault> {
     // Read before anything is opened: a bad file is a configuration error, nothing started.
     let saved = match &args.resume_file {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| Fault::Config(format!("--resume-file {}: {e}", path.display())))?;
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Fault::Config(format!("--resume-file {}: {e}", path.display())))?;
             Some(parse_resume(&text).map_err(|e| Fault::Config(format!("--resume-file {}: {e}", path.display())))?)
         }
         None => None,
@@ -220,11 +221,18 @@ impl Node {
     fn realign(&mut self, seq: u64) -> Result<(), Fault> {
         let stage = self.stage.as_mut().expect("started");
         let previous = self.earlier.iter().rev().find(|p| p.header.seq + 1 == seq);
-        let Some((p, at)) = previous.and_then(|p| self.recent.iter().find(|m| m.header.seq == p.header.seq).map(|m| (*p, *m))) else {
+        let Some((p, at)) =
+            previous.and_then(|p| self.recent.iter().find(|m| m.header.seq == p.header.seq).map(|m| (*p, *m)))
+        else {
             eprintln!("observer: generation {}: no estimate in charge of cycle {} to re-align with; taking over from its own state", self.generation, seq.saturating_sub(1));
             return Ok(());
         };
-        stage.realign(&p, &at).map_err(|e| Fault::Runtime(format!("generation {}: re-aligning at cycle {seq}: {e}; the swap is abandoned", self.generation)))
+        stage.realign(&p, &at).map_err(|e| {
+            Fault::Runtime(format!(
+                "generation {}: re-aligning at cycle {seq}: {e}; the swap is abandoned",
+                self.generation
+            ))
+        })
     }
 
     /// Starts the observer: fresh, or resumed from the predecessor at the measurement of its
@@ -233,7 +241,8 @@ impl Node {
         let observer = self.config.observer.clone();
         self.waited += 1;
         let patient = self.waited < RESUME_PATIENCE;
-        let matched = self.predecessor.and_then(|p| self.recent.iter().find(|m| m.header.seq == p.header.seq).map(|m| (p, *m)));
+        let matched =
+            self.predecessor.and_then(|p| self.recent.iter().find(|m| m.header.seq == p.header.seq).map(|m| (p, *m)));
         let stage = if let (true, Some((p, at))) = (self.resume, matched) {
             self.start_from(&p, &at)?;
             return Ok(true);
@@ -243,7 +252,10 @@ impl Node {
             return Err(Fault::Runtime(format!("generation {}: no estimate of the observer in charge with its measurement to resume from; the swap is abandoned", self.generation)));
         } else if let (true, Some(p), Some(at)) = (self.resume, self.predecessor, self.recent.back().copied()) {
             // The predecessor's cycle is out of reach: continue its state from the newest cycle.
-            eprintln!("observer: resuming generation {}'s estimate of cycle {} at cycle {}", p.header.generation, p.header.seq, at.header.seq);
+            eprintln!(
+                "observer: resuming generation {}'s estimate of cycle {} at cycle {}",
+                p.header.generation, p.header.seq, at.header.seq
+            );
             self.last_seq = at.header.seq.checked_sub(1);
             ObserverStage::resume(observer, self.generation, &p, &at)
         } else {
@@ -290,7 +302,12 @@ impl Node {
             e.d_hat = [f64::NAN; 6];
         }
         let why = shadow_fault(e)?;
-        *e = Estimate { header: e.header, kind: e.kind, flags: Estimate::SHADOW | Estimate::ABANDON, ..Estimate::default() };
+        *e = Estimate {
+            header: e.header,
+            kind: e.kind,
+            flags: Estimate::SHADOW | Estimate::ABANDON,
+            ..Estimate::default()
+        };
         Some(why)
     }
 }

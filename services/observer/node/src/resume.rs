@@ -22,7 +22,14 @@ pub fn resume_text(e: &Estimate, at: Option<&Measurement>) -> String {
         e.rejected_inputs
     );
     if let Some(m) = at {
-        text += &format!("{} {:e}\n{}\n{}\n{}\n", m.header.seq, m.header.sim_time_s, numbers(&m.eta), numbers(&m.nu), numbers(&m.actuators));
+        text += &format!(
+            "{} {:e}\n{}\n{}\n{}\n",
+            m.header.seq,
+            m.header.sim_time_s,
+            numbers(&m.eta),
+            numbers(&m.nu),
+            numbers(&m.actuators)
+        );
     }
     text
 }
@@ -41,11 +48,18 @@ pub fn parse_resume(text: &str) -> Result<(Estimate, Option<Measurement>), Strin
     e.header.sim_time_s = words.parse("sim_time_s")?;
     e.header.generation = words.parse("generation")?;
     e.kind = words.parse("kind")?;
-    for (name, v) in [("z1", &mut e.z1), ("z2", &mut e.z2), ("z3", &mut e.z3), ("d_hat", &mut e.d_hat), ("d_hat_filter", &mut e.d_hat_filter)] {
+    for (name, v) in [
+        ("z1", &mut e.z1),
+        ("z2", &mut e.z2),
+        ("z3", &mut e.z3),
+        ("d_hat", &mut e.d_hat),
+        ("d_hat_filter", &mut e.d_hat_filter),
+    ] {
         words.fill(name, v)?;
     }
     e.rejected_inputs = words.parse("rejected_inputs")?;
-    let numbers = [e.header.sim_time_s].into_iter().chain(e.z1).chain(e.z2).chain(e.z3).chain(e.d_hat).chain(e.d_hat_filter);
+    let numbers =
+        [e.header.sim_time_s].into_iter().chain(e.z1).chain(e.z2).chain(e.z3).chain(e.d_hat).chain(e.d_hat_filter);
     finite(numbers)?;
     if words.0.clone().next().is_none() {
         return Ok((e, None));

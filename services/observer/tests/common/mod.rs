@@ -2,11 +2,9 @@
 //! a current, measured every T_s, with the true lumped disturbance d of Eq. (7) alongside.
 #![allow(dead_code)] // each test file uses a different part of the bench
 
-use eddy_observer::{
-    NominalModel, Observer, ObserverConfig, ObserverInput, ObserverKind, ObserverOutput,
-};
 use eddy_model::kinematics::{eta_dot, nu_from_eta_dot, rotation};
 use eddy_model::{Actuators, Remus100Params, State};
+use eddy_observer::{NominalModel, Observer, ObserverConfig, ObserverInput, ObserverKind, ObserverOutput};
 use eddy_simulator::{ConstantCurrent, CurrentField, Plant, PlantConfig, Sensor, SensorNoise};
 use nalgebra::{Vector3, Vector6};
 
@@ -16,10 +14,7 @@ pub const FLOOR: f64 = 0.02;
 
 /// 1 m/s toward east: a cross current for the vehicle that starts heading north.
 pub fn cross_current() -> ConstantCurrent {
-    ConstantCurrent {
-        speed: 1.0,
-        direction: 90f64.to_radians(),
-    }
+    ConstantCurrent { speed: 1.0, direction: 90f64.to_radians() }
 }
 
 /// A current that is off before `on_at` (s) and equal to `field` from then on.
@@ -57,34 +52,21 @@ pub fn simulate(
     noise: SensorNoise,
 ) -> Vec<Sample> {
     let params = Remus100Params::default();
-    let phi0 = params
-        .trim_roll(thrust)
-        .expect("thrust below the largest righting moment");
+    let phi0 = params.trim_roll(thrust).expect("thrust below the largest righting moment");
     let eta = Vector6::new(0.0, 0.0, 20.0, phi0, 0.0, 0.0);
     let water = rotation(phi0, 0.0, 0.0).transpose() * current_at_start;
     let u0 = (thrust / -params.x_uu).sqrt();
     let nu = Vector6::new(u0 + water[0], water[1], water[2], 0.0, 0.0, 0.0);
     let command = Actuators::new(thrust, 0.0, 0.0);
-    let mut plant = Plant::new(
-        params,
-        PlantConfig {
-            ts: TS,
-            ..Default::default()
-        },
-        State { eta, nu },
-    )
-    .with_actuators(command);
+    let mut plant =
+        Plant::new(params, PlantConfig { ts: TS, ..Default::default() }, State { eta, nu }).with_actuators(command);
     let nominal = NominalModel::default();
     let mut sensor = Sensor::new(noise);
     let mut sample = |plant: &Plant| {
         let (eta, nu) = sensor.measure(plant.state());
         Sample {
             t: plant.time(),
-            input: ObserverInput {
-                eta,
-                nu,
-                actuators: plant.actuators(),
-            },
+            input: ObserverInput { eta, nu, actuators: plant.actuators() },
             d: plant.disturbance(nominal.model(), field),
         }
     };
@@ -93,11 +75,7 @@ pub fn simulate(
     out.push(sample(&plant));
     for _ in 0..steps {
         plant.step(command, field);
-        assert!(
-            plant.state().is_finite(),
-            "plant blew up at t = {}",
-            plant.time()
-        );
+        assert!(plant.state().is_finite(), "plant blew up at t = {}", plant.time());
         out.push(sample(&plant));
     }
     out
@@ -109,10 +87,7 @@ pub const STEP_AT: f64 = 5.0 + TS / 2.0;
 /// The disturbance step: the passive vehicle (no thrust) at rest in still water until the 1 m/s
 /// cross current switches on at [`STEP_AT`]; 60 s.
 pub fn step_run(noise: SensorNoise) -> Vec<Sample> {
-    let field = Switched {
-        on_at: STEP_AT,
-        field: cross_current(),
-    };
+    let field = Switched { on_at: STEP_AT, field: cross_current() };
     simulate(0.0, 60.0, &field, Vector3::zeros(), noise)
 }
 
@@ -120,17 +95,8 @@ pub fn step_run(noise: SensorNoise) -> Vec<Sample> {
 /// from t = 0: d is nearly constant (the vehicle crabs through the nominal model's still
 /// water), so a fresh observer (z3 = 0) sees a clean step of d at t = 0.
 pub fn crab_run(speed: f64, seconds: f64, noise: SensorNoise) -> Vec<Sample> {
-    let field = ConstantCurrent {
-        speed,
-        ..cross_current()
-    };
-    simulate(
-        0.0,
-        seconds,
-        &field,
-        field.velocity(&Vector3::zeros(), 0.0),
-        noise,
-    )
+    let field = ConstantCurrent { speed, ..cross_current() };
+    simulate(0.0, seconds, &field, field.velocity(&Vector3::zeros(), 0.0), noise)
 }
 
 /// A synthetic disturbance on the nominal vehicle itself (no thrust, still water, at rest at
@@ -143,24 +109,11 @@ pub fn synthetic_run(seconds: f64, d: impl Fn(f64) -> Vector6<f64>) -> Vec<Sampl
         eta: eta_dot(&x.eta, &x.nu),
         nu: nominal.model().nu_dot(x, &act, &Vector3::zeros()) + nu_from_eta_dot(&x.eta, &d(t)),
     };
-    let add = |x: &State, k: &State, h: f64| State {
-        eta: x.eta + k.eta * h,
-        nu: x.nu + k.nu * h,
-    };
+    let add = |x: &State, k: &State, h: f64| State { eta: x.eta + k.eta * h, nu: x.nu + k.nu * h };
     let h = TS / 10.0;
-    let mut x = State {
-        eta: Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0),
-        nu: Vector6::zeros(),
-    };
-    let sample = |x: &State, t: f64| Sample {
-        t,
-        input: ObserverInput {
-            eta: x.eta,
-            nu: x.nu,
-            actuators: act,
-        },
-        d: d(t),
-    };
+    let mut x = State { eta: Vector6::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0), nu: Vector6::zeros() };
+    let sample =
+        |x: &State, t: f64| Sample { t, input: ObserverInput { eta: x.eta, nu: x.nu, actuators: act }, d: d(t) };
     let steps = (seconds / TS).round() as usize;
     let mut out = vec![sample(&x, 0.0)];
     for k in 0..steps * 10 {
@@ -179,19 +132,13 @@ pub fn synthetic_run(seconds: f64, d: impl Fn(f64) -> Vector6<f64>) -> Vec<Sampl
 }
 
 pub fn config(kind: ObserverKind) -> ObserverConfig {
-    ObserverConfig {
-        kind,
-        ..Default::default()
-    }
+    ObserverConfig { kind, ..Default::default() }
 }
 
 /// Feeds every sample to a fresh observer with `config`; panics on any error.
 pub fn observe(config: ObserverConfig, samples: &[Sample]) -> Vec<ObserverOutput> {
     let mut obs = Observer::new(config, NominalModel::default()).expect("valid config");
-    samples
-        .iter()
-        .map(|s| obs.update(&s.input).expect("clean input"))
-        .collect()
+    samples.iter().map(|s| obs.update(&s.input).expect("clean input")).collect()
 }
 
 /// |d̂_j − d_j| ≤ fraction · |d_j| + FLOOR, per DOF.
@@ -220,16 +167,8 @@ pub fn settling_times(out: &[ObserverOutput], samples: &[Sample], t_step: f64) -
 
 /// Ripple of d̂ over the samples with t ≥ `from`, the largest over the DOFs in `dofs`:
 /// (std dev of the step-to-step change of d̂, std dev of d̂ − d).
-pub fn ripple(
-    out: &[ObserverOutput],
-    samples: &[Sample],
-    from: f64,
-    dofs: std::ops::Range<usize>,
-) -> (f64, f64) {
-    let k0 = samples
-        .iter()
-        .position(|s| s.t >= from)
-        .expect("window inside the run");
+pub fn ripple(out: &[ObserverOutput], samples: &[Sample], from: f64, dofs: std::ops::Range<usize>) -> (f64, f64) {
+    let k0 = samples.iter().position(|s| s.t >= from).expect("window inside the run");
     dofs.map(|j| {
         let steps = (k0 + 1..out.len()).map(|k| out[k].d_hat[j] - out[k - 1].d_hat[j]);
         let errors = (k0..out.len()).map(|k| out[k].d_hat[j] - samples[k].d[j]);
@@ -247,11 +186,7 @@ pub fn std_dev(x: impl Iterator<Item = f64> + Clone) -> f64 {
 
 /// Pose noise σ = 0.05 m on the positions (angles and velocities clean), seeded.
 pub fn pose_noise(seed: u64) -> SensorNoise {
-    SensorNoise {
-        sigma_eta: [0.05, 0.05, 0.05, 0.0, 0.0, 0.0],
-        seed,
-        ..Default::default()
-    }
+    SensorNoise { sigma_eta: [0.05, 0.05, 0.05, 0.0, 0.0, 0.0], seed, ..Default::default() }
 }
 
 /// A vector as "[a, b, ...]" with `digits` decimals.

@@ -158,7 +158,9 @@ fn await_swap(ports: &mut Ports, args: &Args, k: u64, shutdown: &Shutdown) -> Re
             break;
         }
         inbox.update_connections().map_err(Fault::transport)?;
-        inbox.drain(|e| announced |= e.flags & Estimate::TAKEOVER != 0 && e.header.seq >= k).map_err(Fault::transport)?;
+        inbox
+            .drain(|e| announced |= e.flags & Estimate::TAKEOVER != 0 && e.header.seq >= k)
+            .map_err(Fault::transport)?;
         std::thread::sleep(Duration::from_millis(1));
     }
     Ok(())

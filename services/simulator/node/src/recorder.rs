@@ -5,10 +5,10 @@ use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use eddy_stack::telemetry::{self, TelemetryRow};
-use eddy_stack::MetricsSummary;
 use eddy_runtime::{ClockMode, Fault};
 use eddy_shared_types::{Command, MpcStatus, Sample};
+use eddy_stack::telemetry::{self, TelemetryRow};
+use eddy_stack::MetricsSummary;
 use serde::Serialize;
 
 /// Rows between flushes of the telemetry files in lockstep; in realtime every row is flushed

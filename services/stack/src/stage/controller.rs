@@ -1,10 +1,10 @@
 //! The controller stage: Measurement + Estimate → Command (guidance and the adaptive MPC).
 
 use eddy_guidance::{Guidance, PathPosition};
-use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
-use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
 use eddy_model::kinematics::nu_from_eta_dot;
 use eddy_model::{Actuators, State};
+use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
+use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
 use nalgebra::{Vector2, Vector3, Vector6};
 
 use crate::controller::ControllerKind;
@@ -99,7 +99,13 @@ impl ControllerStage {
         let output = self.mpc.solve(&MpcInput { x_hat, d_hat, current, actuators, reference: &self.reference });
         let t = output.times;
         let command = Command {
-            header: Header { seq: m.header.seq, sim_time_s: m.header.sim_time_s, stamps: m.header.stamps, generation: e.header.generation, ..Header::default() },
+            header: Header {
+                seq: m.header.seq,
+                sim_time_s: m.header.sim_time_s,
+                stamps: m.header.stamps,
+                generation: e.header.generation,
+                ..Header::default()
+            },
             u_c: output.command.to_array(),
             status: status_code(output.status),
             flags: if output.cold_start { Command::COLD_START } else { 0 },

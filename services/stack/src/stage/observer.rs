@@ -1,8 +1,8 @@
 //! The observer stage: Measurement → Estimate.
 
+use eddy_model::Actuators;
 use eddy_observer::{EsoState, NominalModel, Observer, ObserverConfig, ObserverError, ObserverInput, ObserverKind};
 use eddy_shared_types::{self as st, Estimate, Header, Measurement};
-use eddy_model::Actuators;
 use nalgebra::Vector6;
 
 /// An observer of one generation with the last estimate it published.
@@ -24,12 +24,14 @@ impl ObserverStage {
 
     /// An observer of `config.kind` that takes over from `previous` (another observer's latest
     /// estimate) at the measurement `at`: the bumpless hand-over.
-    pub fn resume(config: ObserverConfig, generation: u32, previous: &Estimate, at: &Measurement) -> Result<Self, ObserverError> {
-        let state = EsoState {
-            z1: Vector6::from(previous.z1),
-            z2: Vector6::from(previous.z2),
-            z3: Vector6::from(previous.z3),
-        };
+    pub fn resume(
+        config: ObserverConfig,
+        generation: u32,
+        previous: &Estimate,
+        at: &Measurement,
+    ) -> Result<Self, ObserverError> {
+        let state =
+            EsoState { z1: Vector6::from(previous.z1), z2: Vector6::from(previous.z2), z3: Vector6::from(previous.z3) };
         let filter = Vector6::from(previous.d_hat_filter);
         let observer = Observer::resume(config, NominalModel::default(), state, filter, &input(at))?;
         Ok(Self { observer, generation, last: Some(*previous), takeover: 0 })
@@ -39,7 +41,13 @@ impl ObserverStage {
     /// [`ObserverStage::resume`] does, runs in shadow for `shadow_cycles` cycles (its
     /// estimates flagged [`Estimate::SHADOW`]), and is in charge from cycle
     /// `at.seq + 1 + shadow_cycles` on, after [`ObserverStage::realign`].
-    pub fn shadow(config: ObserverConfig, generation: u32, previous: &Estimate, at: &Measurement, shadow_cycles: u64) -> Result<Self, ObserverError> {
+    pub fn shadow(
+        config: ObserverConfig,
+        generation: u32,
+        previous: &Estimate,
+        at: &Measurement,
+        shadow_cycles: u64,
+    ) -> Result<Self, ObserverError> {
         let stage = Self::resume(config, generation, previous, at)?;
         Ok(Self { takeover: at.header.seq + 1 + shadow_cycles, ..stage })
     }
@@ -84,7 +92,13 @@ impl ObserverStage {
     /// untouched and republishes the last good estimate under the new sequence number; the
     /// rejection is counted in `rejected_inputs`.
     pub fn process(&mut self, m: &Measurement) -> Estimate {
-        let header = Header { seq: m.header.seq, sim_time_s: m.header.sim_time_s, stamps: m.header.stamps, generation: self.generation, ..Header::default() };
+        let header = Header {
+            seq: m.header.seq,
+            sim_time_s: m.header.sim_time_s,
+            stamps: m.header.stamps,
+            generation: self.generation,
+            ..Header::default()
+        };
         let flags = if m.header.seq < self.takeover { Estimate::SHADOW } else { 0 };
         let estimate = match self.observer.update(&input(m)) {
             Ok(out) => Estimate {
@@ -98,7 +112,12 @@ impl ObserverStage {
                 d_hat_filter: out.d_hat_filter.into(),
                 rejected_inputs: self.observer.rejected(),
             },
-            Err(_) => Estimate { header, flags, rejected_inputs: self.observer.rejected(), ..self.last.unwrap_or_else(|| passthrough(m, self.observer.config().kind)) },
+            Err(_) => Estimate {
+                header,
+                flags,
+                rejected_inputs: self.observer.rejected(),
+                ..self.last.unwrap_or_else(|| passthrough(m, self.observer.config().kind))
+            },
         };
         self.last = Some(estimate);
         estimate

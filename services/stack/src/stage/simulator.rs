@@ -2,8 +2,8 @@
 //! and records the period (truth beside the estimate) for `timeseries.csv` and the metrics.
 
 use eddy_guidance::Guidance;
-use eddy_shared_types::{Command, Header, Measurement};
 use eddy_model::Actuators;
+use eddy_shared_types::{Command, Header, Measurement};
 use eddy_simulator::{Simulator, Truth};
 use nalgebra::Vector2;
 

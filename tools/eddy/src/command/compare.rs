@@ -87,7 +87,8 @@ fn fly_all(jobs: Vec<(MissionConfig, PathBuf)>, quiet: bool) -> Result<Vec<Missi
                 let Some((i, (config, dir))) = queue.lock().expect("queue").pop() else { break };
                 let label = format!("{} {}", config.scenario.name, config.controller);
                 let bar = bars.add(progress_bar(&label, quiet));
-                let outcome = fly(config, &SwapPlan::default(), &bar).and_then(|log| log.write(&dir).map(|()| log).map_err(Failure::from));
+                let outcome = fly(config, &SwapPlan::default(), &bar)
+                    .and_then(|log| log.write(&dir).map(|()| log).map_err(Failure::from));
                 results.lock().expect("results").push((i, outcome));
             });
         }
@@ -115,8 +116,11 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
         let mpc_energy = row_of(ControllerKind::Mpc).map(|m| m.metrics.e_total_j);
         for (controller, p) in ControllerKind::ALL.into_iter().zip(paper) {
             let Some(m) = row_of(controller) else { continue };
-            let ours = mpc_energy.filter(|_| controller != ControllerKind::Mpc).map(|e| format!("{:.2}", 100.0 * (1.0 - m.metrics.e_total_j / e)));
-            let theirs = (controller != ControllerKind::Mpc).then(|| format!("{:.2}", 100.0 * (1.0 - p.2 / paper[2].2)));
+            let ours = mpc_energy
+                .filter(|_| controller != ControllerKind::Mpc)
+                .map(|e| format!("{:.2}", 100.0 * (1.0 - m.metrics.e_total_j / e)));
+            let theirs =
+                (controller != ControllerKind::Mpc).then(|| format!("{:.2}", 100.0 * (1.0 - p.2 / paper[2].2)));
             let _ = writeln!(
                 md,
                 "| {} | {} | {:.1} | {:.2} | {:.2} | {:.0} | {:.0} | {:.2} | {:.3e} | {:.1e} | {} | {} | {} / {} |",
@@ -154,7 +158,11 @@ fn findings(md: &mut String, rmse: impl Fn(ControllerKind) -> Option<f64>) {
     for c in [fteso, leso] {
         if let Some(r) = rmse(c) {
             let verdict = if r < without { "lowers" } else { "does **not** lower" };
-            let _ = writeln!(md, "{} {verdict} the observer-less MPC's RMSE: {r:.2} against {without:.2} m.", c.name().to_uppercase());
+            let _ = writeln!(
+                md,
+                "{} {verdict} the observer-less MPC's RMSE: {r:.2} against {without:.2} m.",
+                c.name().to_uppercase()
+            );
         }
     }
 }
@@ -163,9 +171,15 @@ fn findings(md: &mut String, rmse: impl Fn(ControllerKind) -> Option<f64>) {
 fn overlay(dir: &Path, scenario: &str, runs: &[&MissionLog]) -> anyhow::Result<()> {
     let Some(first) = runs.first() else { return Ok(()) };
     let mut tracks = vec![Line { label: "path", points: first.waypoints_en.iter().map(|p| (p[0], p[1])).collect() }];
-    tracks.extend(runs.iter().map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.eta[1], x.eta[0])).collect() }));
+    tracks.extend(
+        runs.iter()
+            .map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.eta[1], x.eta[0])).collect() }),
+    );
     plot::png(&dir.join(format!("{scenario}-track.png")), (1000, 1000), |a| plot::track(a, scenario, &tracks))?;
-    let lines = runs.iter().map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.t, x.cross_track)).collect() }).collect();
+    let lines = runs
+        .iter()
+        .map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.t, x.cross_track)).collect() })
+        .collect();
     let panel = [Panel { title: "cross-track error e_y", y_label: "m", lines }];
     plot::png(&dir.join(format!("{scenario}-cross_track.png")), (1400, 500), |a| plot::panels(a, &panel, 1))
 }
@@ -184,7 +198,10 @@ mod tests {
                 ControllerKind::Mpc => 4.0,
             })
         });
-        assert!(md.contains("FTESO-MPC is **not better** than LESO-MPC here: cross-track RMSE 4.78 against 3.74 m."), "{md}");
+        assert!(
+            md.contains("FTESO-MPC is **not better** than LESO-MPC here: cross-track RMSE 4.78 against 3.74 m."),
+            "{md}"
+        );
         assert!(md.contains("FTESO-MPC does **not** lower the observer-less MPC's RMSE: 4.78 against 4.00 m."), "{md}");
         assert!(md.contains("LESO-MPC lowers the observer-less MPC's RMSE: 3.74 against 4.00 m."), "{md}");
     }

@@ -93,7 +93,12 @@ fn report(args: &ReportArgs) -> Result<(), Failure> {
     let report = show(&args.dir)?;
     if args.fail_over_budget && report.over_budget() {
         let worst = report.worst.as_ref().map_or(0.0, |w| w.us / 1e3);
-        return Err(anyhow!("over budget: {} missed deadlines, worst cycle {worst:.3} ms, budget {} ms", report.misses, report.budget_ms).into());
+        return Err(anyhow!(
+            "over budget: {} missed deadlines, worst cycle {worst:.3} ms, budget {} ms",
+            report.misses,
+            report.budget_ms
+        )
+        .into());
     }
     Ok(())
 }
@@ -105,7 +110,8 @@ fn record(args: &LatencyArgs, run: &RunName, out: &Path) -> Result<(), Failure> 
         .with_context(|| format!("--out {}: cannot create the output directory", out.display()))
         .map_err(Failure::output_dir)?;
     let recording = listen(run, (args.budget_ms * 1e6) as u64, &shutdown)?;
-    let provenance = Provenance { git_commit: GIT_COMMIT.to_owned(), config_hash: args.config_hash.clone(), run: run.to_string() };
+    let provenance =
+        Provenance { git_commit: GIT_COMMIT.to_owned(), config_hash: args.config_hash.clone(), run: run.to_string() };
     write(out, &Report::new(&recording, args.budget_ms, provenance), &recording)?;
     show(out)?;
     Ok(())
@@ -174,7 +180,8 @@ fn write(dir: &Path, report: &Report, recording: &Recording) -> anyhow::Result<(
     output::write_json(&dir.join("latency.json"), report)?;
     for (&stage, histogram) in Stage::ALL.iter().zip(&recording.histograms) {
         let path = hgrm_path(dir, stage);
-        fs::write(&path, hgrm::write(histogram, NS_PER_US)).with_context(|| format!("cannot write {}", path.display()))?;
+        fs::write(&path, hgrm::write(histogram, NS_PER_US))
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
 }
@@ -187,11 +194,13 @@ fn show(dir: &Path) -> anyhow::Result<Report> {
     for stage in Stage::ALL {
         let path = hgrm_path(dir, stage);
         let distribution = hgrm::parse(&read(path.clone())?).with_context(|| path.display().to_string())?;
-        let points = distribution.rows.iter().filter(|r| r.percentile < 1.0 && r.value > 0.0).map(|r| (r.inverse(), r.value));
+        let points =
+            distribution.rows.iter().filter(|r| r.percentile < 1.0 && r.value > 0.0).map(|r| (r.inverse(), r.value));
         lines.push(Line { label: stage.name(), points: points.collect() });
     }
     print!("{}", report.table());
-    let title = format!("latency per stage — run {} ({}, {} cycles)", report.provenance.run, report.mode, report.cycles);
+    let title =
+        format!("latency per stage — run {} ({}, {} cycles)", report.provenance.run, report.mode, report.cycles);
     let budget = format!("budget {} ms", report.budget_ms);
     let png = dir.join("latency.png");
     plot::png(&png, (1200, 800), |area| plot::percentiles(area, &title, &lines, (&budget, report.budget_ms * 1e3)))?;

@@ -85,10 +85,8 @@ pub struct Maneuver {
 const CRUISE_SPEED: f64 = 1.5436;
 const MAX_CURRENT: f64 = 5.0;
 
-const HEADER: [&str; 16] = [
-    "t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r", "delta_s", "delta_r",
-    "thrust",
-];
+const HEADER: [&str; 16] =
+    ["t", "x", "y", "z", "phi", "theta", "psi", "u", "v", "w", "p", "q", "r", "delta_s", "delta_r", "thrust"];
 type Row = [f64; 16];
 
 pub fn run(args: &Maneuver) -> Result<(), Failure> {
@@ -111,31 +109,17 @@ fn fin_angle() -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + '
 fn simulate(args: &Maneuver) -> anyhow::Result<(Vec<Row>, Duration)> {
     let config = PlantConfig::default();
     let steps = (args.duration / config.ts).round() as usize;
-    let params = Remus100Params {
-        buoyancy: args.buoyancy,
-        ..Default::default()
-    };
-    let command = Actuators::new(
-        args.thrust,
-        args.stern.to_radians(),
-        args.rudder.to_radians(),
-    );
-    let mut plant = Plant::new(params, config, initial_state(args)).with_actuators(Actuators::new(
-        args.thrust,
-        0.0,
-        0.0,
-    ));
+    let params = Remus100Params { buoyancy: args.buoyancy, ..Default::default() };
+    let command = Actuators::new(args.thrust, args.stern.to_radians(), args.rudder.to_radians());
+    let mut plant =
+        Plant::new(params, config, initial_state(args)).with_actuators(Actuators::new(args.thrust, 0.0, 0.0));
     let field = current(args);
     let started = Instant::now();
     let mut rows = Vec::with_capacity(steps + 1);
     rows.push(sample(&plant));
     for _ in 0..steps {
         plant.step(command, field.as_ref());
-        ensure!(
-            plant.state().is_finite(),
-            "the simulation diverged at t = {} s",
-            plant.time()
-        );
+        ensure!(plant.state().is_finite(), "the simulation diverged at t = {} s", plant.time());
         rows.push(sample(&plant));
     }
     Ok((rows, started.elapsed()))
@@ -152,10 +136,7 @@ fn initial_state(args: &Maneuver) -> State {
 fn current(args: &Maneuver) -> Box<dyn CurrentField> {
     match (args.vortex, args.current_speed, args.current_dir) {
         (true, _, _) => Box::new(Vortex::default()),
-        (false, Some(speed), Some(dir)) => Box::new(ConstantCurrent {
-            speed,
-            direction: dir.to_radians(),
-        }),
+        (false, Some(speed), Some(dir)) => Box::new(ConstantCurrent { speed, direction: dir.to_radians() }),
         _ => Box::new(NoCurrent),
     }
 }
@@ -174,18 +155,13 @@ fn sample(plant: &Plant) -> Row {
 /// column name.
 fn summary(rows: &[Row], wall: Duration) -> serde_json::Value {
     let last = rows.last().expect("the row at t = 0 is always there");
-    let final_state: serde_json::Map<_, _> = HEADER
-        .iter()
-        .zip(last)
-        .map(|(k, v)| (k.to_string(), json!(v)))
-        .collect();
+    let final_state: serde_json::Map<_, _> = HEADER.iter().zip(last).map(|(k, v)| (k.to_string(), json!(v))).collect();
     json!({ "steps": rows.len() - 1, "wall_time_s": wall.as_secs_f64(), "final": final_state })
 }
 
 /// The one-paragraph summary printed at the end of a run.
 fn describe(rows: &[Row], wall: Duration, out: &Path) -> String {
-    let [t, x, y, z, phi, theta, psi, u, v, w, ..] =
-        *rows.last().expect("the row at t = 0 is always there");
+    let [t, x, y, z, phi, theta, psi, u, v, w, ..] = *rows.last().expect("the row at t = 0 is always there");
     format!(
         "After {t} s: North {x:.2} m, East {y:.2} m, depth {z:.2} m; speed {:.3} m/s \
          (surge {u:.3} m/s); heading {:.1}°, roll {:.1}°, pitch {:.1}°. Simulated {} control \
@@ -202,54 +178,31 @@ fn describe(rows: &[Row], wall: Duration, out: &Path) -> String {
 
 /// The track on the left, the time-series panels stacked on the right.
 fn plot(path: &Path, rows: &[Row]) -> anyhow::Result<()> {
-    let column = |label, col: usize, scale: f64| Line {
-        label,
-        points: rows.iter().map(|r| (r[0], r[col] * scale)).collect(),
-    };
+    let column =
+        |label, col: usize, scale: f64| Line { label, points: rows.iter().map(|r| (r[0], r[col] * scale)).collect() };
     let deg = 1f64.to_degrees();
     let panels = [
-        Panel {
-            title: "Depth",
-            y_label: "z (m, down)",
-            lines: vec![column("z", 3, 1.0)],
-        },
+        Panel { title: "Depth", y_label: "z (m, down)", lines: vec![column("z", 3, 1.0)] },
         Panel {
             title: "Attitude",
             y_label: "deg",
-            lines: vec![
-                column("φ roll", 4, deg),
-                column("θ pitch", 5, deg),
-                column("ψ yaw", 6, deg),
-            ],
+            lines: vec![column("φ roll", 4, deg), column("θ pitch", 5, deg), column("ψ yaw", 6, deg)],
         },
         Panel {
             title: "Velocity",
             y_label: "m/s",
-            lines: vec![
-                column("u", 7, 1.0),
-                column("v", 8, 1.0),
-                column("w", 9, 1.0),
-            ],
+            lines: vec![column("u", 7, 1.0), column("v", 8, 1.0), column("w", 9, 1.0)],
         },
         Panel {
             title: "Rates",
             y_label: "deg/s",
-            lines: vec![
-                column("p", 10, deg),
-                column("q", 11, deg),
-                column("r", 12, deg),
-            ],
+            lines: vec![column("p", 10, deg), column("q", 11, deg), column("r", 12, deg)],
         },
         Panel {
-            title: "Fins",
-            y_label: "deg",
-            lines: vec![column("δs stern", 13, deg), column("δr rudder", 14, deg)],
+            title: "Fins", y_label: "deg", lines: vec![column("δs stern", 13, deg), column("δr rudder", 14, deg)]
         },
     ];
-    let track = Line {
-        label: "track",
-        points: rows.iter().map(|r| (r[2], r[1])).collect(),
-    };
+    let track = Line { label: "track", points: rows.iter().map(|r| (r[2], r[1])).collect() };
     plot::png(path, (1800, 1200), |root| {
         let (left, right) = root.split_horizontally(780);
         plot::track(&left, "Track", &[track])?;

@@ -97,8 +97,12 @@ pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result
     bar.finish_and_clear();
     for event in mission.swap_events() {
         match event {
-            SwapEvent::TookOver { seq, generation, kind } => eprintln!("eddy mission: swap to {kind}: generation {generation} took over at cycle {seq}"),
-            SwapEvent::Abandoned { seq, kind, why } => eprintln!("eddy mission: swap to {kind} at cycle {seq} abandoned: {why}"),
+            SwapEvent::TookOver { seq, generation, kind } => {
+                eprintln!("eddy mission: swap to {kind}: generation {generation} took over at cycle {seq}")
+            }
+            SwapEvent::Abandoned { seq, kind, why } => {
+                eprintln!("eddy mission: swap to {kind} at cycle {seq} abandoned: {why}")
+            }
         }
     }
     Ok(MissionLog {
@@ -123,9 +127,11 @@ pub fn progress_bar(label: &str, quiet: bool) -> ProgressBar {
     }
     let bar = ProgressBar::new(0);
     bar.set_style(
-        ProgressStyle::with_template("{prefix:>22} [{bar:40}] {percent:>3}% sim {pos}/{len} steps, {elapsed} ({eta} left)")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix:>22} [{bar:40}] {percent:>3}% sim {pos}/{len} steps, {elapsed} ({eta} left)",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar.set_prefix(label.to_owned());
     bar
@@ -133,10 +139,8 @@ pub fn progress_bar(label: &str, quiet: bool) -> ProgressBar {
 
 pub fn run(args: &MissionArgs) -> Result<(), Failure> {
     let scenario = load_scenario(&args.scenario, args.duration)?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/mission-{}-{}", scenario.name, args.controller)));
+    let dir =
+        args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/mission-{}-{}", scenario.name, args.controller)));
     output::prepare_dir(&dir, "timeseries.csv", args.force)?;
     let started = Instant::now();
     let label = format!("{} {}", scenario.name, args.controller);

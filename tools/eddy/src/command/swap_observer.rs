@@ -48,8 +48,18 @@ pub fn run(args: &SwapObserverArgs) -> Result<(), Failure> {
                 println!("run {run}: swapped the observer to {}: {}", swap.kind, swap.detail);
                 return Ok(());
             }
-            "abandoned" => return Err(anyhow!("run {run}: the swap to {} was abandoned: {}", swap.kind, swap.detail).into()),
-            _ if Instant::now() > until => return Err(anyhow!("run {run}: the swap to {} has not settled after {} s ({})", swap.kind, PATIENCE.as_secs(), swap.state).into()),
+            "abandoned" => {
+                return Err(anyhow!("run {run}: the swap to {} was abandoned: {}", swap.kind, swap.detail).into())
+            }
+            _ if Instant::now() > until => {
+                return Err(anyhow!(
+                    "run {run}: the swap to {} has not settled after {} s ({})",
+                    swap.kind,
+                    PATIENCE.as_secs(),
+                    swap.state
+                )
+                .into())
+            }
             _ => std::thread::sleep(Duration::from_millis(20)),
         }
     }

@@ -3,9 +3,9 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{anyhow, Context};
 use eddy_ipc::RunName;
+use eddy_runtime::ClockMode;
 use eddy_stack::swap::{SwapAt, SwapPlan};
 use eddy_stack::{ControllerKind, MissionConfig};
-use eddy_runtime::ClockMode;
 
 use crate::command::mission::load_scenario;
 use crate::exit::{self, Failure};
@@ -101,7 +101,8 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
             // The simulator died without writing run.json (SIGKILL, a crash): the run is not
             // restarted but ended here, with what it recorded kept.
             drop(entry);
-            let kept = salvage(&plan, &outcome, why).with_context(|| format!("run {run}: keeping the results in {}", plan.out.display()))?;
+            let kept = salvage(&plan, &outcome, why)
+                .with_context(|| format!("run {run}: keeping the results in {}", plan.out.display()))?;
             eprintln!(
                 "eddy up: run {run} was ended by a simulator failure ({why}): {kept} complete cycles kept in {}; \
                  run.json marks it (\"ended_by\"); no metrics or figures",
@@ -184,7 +185,8 @@ fn read_launch(path: Option<&Path>) -> Result<Launch, Failure> {
     let Some(path) = path else {
         return Launch::parse(launch::DEFAULT).map_err(|e| Failure::usage(anyhow!("the built-in launch file: {e}")));
     };
-    let text = std::fs::read_to_string(path).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))?;
     Launch::parse(&text).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))
 }
 

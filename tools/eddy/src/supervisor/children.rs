@@ -8,15 +8,15 @@
 
 use std::collections::VecDeque;
 use std::io;
-use std::path::{Path, PathBuf};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use eddy_ipc::Transport;
-use eddy_stack::swap::ObserverKind;
 use eddy_runtime::exit as node_exit;
 use eddy_shared_types::{Estimate, Measurement};
+use eddy_stack::swap::ObserverKind;
 
 use super::control::ProcessStatus;
 use super::launch::{ProcessSpec, Restart, Role};
@@ -37,7 +37,10 @@ const RETIRE_GRACE: Duration = Duration::from_secs(1);
 enum State {
     Running,
     /// Died as `after` says; it is started again at `at`.
-    Restarting { at: Instant, after: ExitStatus },
+    Restarting {
+        at: Instant,
+        after: ExitStatus,
+    },
     /// Gone and staying down.
     Down(ExitStatus),
 }
@@ -86,7 +89,16 @@ impl Children {
     pub fn start(&mut self, plan: &Plan) -> anyhow::Result<()> {
         for role in Role::ALL.into_iter().filter(|r| plan.launch.spec(*r).enabled) {
             let spec = plan.launch.spec(role).clone();
-            let mut process = Process { role, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation: 1, kind: None };
+            let mut process = Process {
+                role,
+                spec,
+                child: None,
+                state: State::Running,
+                restarts: 0,
+                recent: VecDeque::new(),
+                generation: 1,
+                kind: None,
+            };
             let spawned = process.spawn(plan, None, None);
             self.processes.push(process);
             spawned?;
@@ -129,7 +141,16 @@ impl Children {
         let spec = observer.spec.clone();
         let generation = observer.generation.max(self.highest) + 1;
         self.highest = generation;
-        let mut process = Process { role: Role::Observer, spec, child: None, state: State::Running, restarts: 0, recent: VecDeque::new(), generation, kind: Some(kind) };
+        let mut process = Process {
+            role: Role::Observer,
+            spec,
+            child: None,
+            state: State::Running,
+            restarts: 0,
+            recent: VecDeque::new(),
+            generation,
+            kind: Some(kind),
+        };
         let spawned = process.spawn(plan, shadow.resume_file, Some(shadow));
         spawned.map(|()| {
             self.incoming = Some(process);
@@ -200,7 +221,8 @@ impl Children {
             p.signal(libc::SIGTERM);
         }
         while Instant::now() < deadline {
-            let running = self.processes.iter_mut().filter(|p| which(p.role)).map(Process::running).filter(|r| *r).count();
+            let running =
+                self.processes.iter_mut().filter(|p| which(p.role)).map(Process::running).filter(|r| *r).count();
             if running == 0 {
                 break;
             }
@@ -243,7 +265,14 @@ impl Process {
     }
 
     /// `floor`: the highest observer generation given out so far.
-    fn poll(&mut self, plan: &Plan, transport: &Transport, now: Instant, last_estimate: Option<&Estimate>, floor: u32) -> Option<Ending> {
+    fn poll(
+        &mut self,
+        plan: &Plan,
+        transport: &Transport,
+        now: Instant,
+        last_estimate: Option<&Estimate>,
+        floor: u32,
+    ) -> Option<Ending> {
         match self.state {
             State::Running => self.reap().and_then(|status| self.exited(status, now)),
             State::Restarting { at, .. } if now >= at => {
@@ -272,7 +301,11 @@ impl Process {
     fn exited(&mut self, status: ExitStatus, now: Instant) -> Option<Ending> {
         let role = self.role.name();
         if self.role == Role::Simulator {
-            return Some(if status.success() { Ending::Finished } else { Ending::Failed(format!("the simulator {}", describe(status))) });
+            return Some(if status.success() {
+                Ending::Finished
+            } else {
+                Ending::Failed(format!("the simulator {}", describe(status)))
+            });
         }
         eprintln!("eddy up: the {role} {}", describe(status));
         if self.role.optional() {

@@ -5,10 +5,10 @@
 
 use std::fmt::Display;
 
-use eddy_stack::swap::{SwapPlan, MAX_SHADOW_CYCLES};
-use eddy_stack::{ControllerKind, Scenario};
 use eddy_ipc::WaitMode;
 use eddy_runtime::ClockMode;
+use eddy_stack::swap::{SwapPlan, MAX_SHADOW_CYCLES};
+use eddy_stack::{ControllerKind, Scenario};
 use serde::{Deserialize, Deserializer};
 
 /// The built-in launch file.
@@ -38,7 +38,12 @@ pub struct RunTable {
 
 impl Default for RunTable {
     fn default() -> Self {
-        Self { scenario: "vortex".into(), controller: ControllerKind::FtesoMpc, mode: ClockMode::Lockstep, duration_s: None }
+        Self {
+            scenario: "vortex".into(),
+            controller: ControllerKind::FtesoMpc,
+            mode: ClockMode::Lockstep,
+            duration_s: None,
+        }
     }
 }
 
@@ -72,7 +77,16 @@ pub struct ProcessSpec {
 
 impl Default for ProcessSpec {
     fn default() -> Self {
-        Self { enabled: true, cpu: None, wait: WaitMode::Block, restart: None, max_restarts: 3, window_s: 60.0, backoff_ms: 200, args: Vec::new() }
+        Self {
+            enabled: true,
+            cpu: None,
+            wait: WaitMode::Block,
+            restart: None,
+            max_restarts: 3,
+            window_s: 60.0,
+            backoff_ms: 200,
+            args: Vec::new(),
+        }
     }
 }
 
@@ -150,7 +164,12 @@ impl Launch {
         }
         let p = &mut self.processes;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let roles = [(Role::Simulator, &mut p.simulator), (Role::Observer, &mut p.observer), (Role::Mpc, &mut p.mpc), (Role::Latency, &mut p.latency)];
+        let roles = [
+            (Role::Simulator, &mut p.simulator),
+            (Role::Observer, &mut p.observer),
+            (Role::Mpc, &mut p.mpc),
+            (Role::Latency, &mut p.latency),
+        ];
         for (role, spec) in roles {
             spec.validate(role, cores).map_err(|e| format!("processes.{}.{e}", role.name()))?;
         }
@@ -180,7 +199,10 @@ impl ProcessSpec {
             return Err(format!("backoff_ms = {}: must be 0 … 60000 ms", self.backoff_ms));
         }
         if matches!(role, Role::Simulator | Role::Latency) && self.restart == Some(Restart::OnFailure) {
-            return Err(format!("restart = \"on-failure\": the {} is never restarted (it records the whole run)", role.name()));
+            return Err(format!(
+                "restart = \"on-failure\": the {} is never restarted (it records the whole run)",
+                role.name()
+            ));
         }
         self.restart.get_or_insert(role.default_restart());
         Ok(())
@@ -207,12 +229,17 @@ fn wait<'de, D: Deserializer<'de>>(d: D) -> Result<WaitMode, D::Error> {
 }
 
 fn mode<'de, D: Deserializer<'de>>(d: D) -> Result<ClockMode, D::Error> {
-    parse_with(d, |s| clap::ValueEnum::from_str(s, false).map_err(|_| format!("unknown mode `{s}`: use lockstep or realtime")))
+    parse_with(d, |s| {
+        clap::ValueEnum::from_str(s, false).map_err(|_| format!("unknown mode `{s}`: use lockstep or realtime"))
+    })
 }
 
 /// Deserializes a string and parses it with `parse`; its error becomes serde's, so toml shows
 /// it at the value.
-fn parse_with<'de, D: Deserializer<'de>, T, E: Display>(d: D, parse: impl Fn(&str) -> Result<T, E>) -> Result<T, D::Error> {
+fn parse_with<'de, D: Deserializer<'de>, T, E: Display>(
+    d: D,
+    parse: impl Fn(&str) -> Result<T, E>,
+) -> Result<T, D::Error> {
     let s = String::deserialize(d)?;
     parse(&s).map_err(serde::de::Error::custom)
 }

@@ -17,10 +17,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use eddy_ipc::{remove_run_files, Inbox, RunName, StackServices, StackSettings, Transport};
-use eddy_stack::swap::SwapPlan;
-use eddy_stack::MissionConfig;
 use eddy_runtime::ClockMode;
 use eddy_shared_types::{Estimate, Measurement};
+use eddy_stack::swap::SwapPlan;
+use eddy_stack::MissionConfig;
 use serde_json::{json, Value};
 
 use children::Children;
@@ -84,7 +84,8 @@ pub struct Outcome {
 pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
     let shutdown = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&shutdown)).context("installing a signal handler")?;
+        signal_hook::flag::register_conditional_shutdown(signal, 130, Arc::clone(&shutdown))
+            .context("installing a signal handler")?;
         signal_hook::flag::register(signal, Arc::clone(&shutdown)).context("installing a signal handler")?;
     }
     remove_run_files(&plan.run)?; // what an earlier run of this name left behind

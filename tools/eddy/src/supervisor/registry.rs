@@ -35,7 +35,13 @@ struct Lock(#[allow(dead_code)] File);
 /// few file operations).
 fn lock() -> std::io::Result<Lock> {
     fs::create_dir_all(ROOT)?;
-    let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(LOCK).or_else(|_| File::open(LOCK))?;
+    let file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(LOCK)
+        .or_else(|_| File::open(LOCK))?;
     // SAFETY: flock on a descriptor this function owns.
     while unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX) } != 0 {
         let e = std::io::Error::last_os_error();
@@ -65,14 +71,18 @@ pub fn claim(run: &RunName) -> Result<Entry, Failure> {
         Err(e) if e.kind() == ErrorKind::AddrInUse => {
             if answers(&socket) {
                 let pid = fs::read_to_string(dir.join(PID)).unwrap_or_default();
-                return Err(Failure::run_name(anyhow!("run {run} is in use by a live supervisor (pid {}); pick another --run or `eddy down --run {run}`", pid.trim())));
+                return Err(Failure::run_name(anyhow!(
+                    "run {run} is in use by a live supervisor (pid {}); pick another --run or `eddy down --run {run}`",
+                    pid.trim()
+                )));
             }
             fs::remove_file(&socket).with_context(|| format!("cannot remove the stale {}", socket.display()))?;
             bind()?
         }
         other => other.with_context(|| format!("cannot bind {}", socket.display()))?,
     };
-    fs::write(dir.join(PID), format!("{}\n", std::process::id())).with_context(|| format!("cannot write {}", dir.display()))?;
+    fs::write(dir.join(PID), format!("{}\n", std::process::id()))
+        .with_context(|| format!("cannot write {}", dir.display()))?;
     Ok(Entry { dir, listener })
 }
 
@@ -128,7 +138,13 @@ pub fn pick(name: Option<&str>) -> Result<RunName, Failure> {
         (Some(name), _) => return Err(Failure::run_name(anyhow!("run {name} is not live (live: {})", list(&live)))),
         (None, [only]) => only,
         (None, []) => return Err(Failure::run_name(anyhow!("no eddy run is live"))),
-        (None, _) => return Err(Failure::run_name(anyhow!("{} runs are live, pick one with --run: {}", live.len(), list(&live)))),
+        (None, _) => {
+            return Err(Failure::run_name(anyhow!(
+                "{} runs are live, pick one with --run: {}",
+                live.len(),
+                list(&live)
+            )))
+        }
     };
     RunName::new(name).map_err(|e| Failure::usage(e.into()))
 }

@@ -9,9 +9,9 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use eddy_stack::swap::ObserverKind;
 use eddy_runtime::ClockMode;
 use eddy_shared_types::{Estimate, Measurement};
+use eddy_stack::swap::ObserverKind;
 use serde::{Deserialize, Serialize};
 
 use super::children::{save_resume, Children, Shadow};
@@ -109,7 +109,13 @@ pub struct Swaps {
 impl Swaps {
     pub fn new(plan: &Plan) -> Self {
         let scripted = plan.swaps.steps(plan.mission.plant.ts).into();
-        Self { scripted, requested: VecDeque::new(), current: None, shadow_cycles: plan.swaps.shadow_cycles, records: Vec::new() }
+        Self {
+            scripted,
+            requested: VecDeque::new(),
+            current: None,
+            shadow_cycles: plan.swaps.shadow_cycles,
+            records: Vec::new(),
+        }
     }
 
     pub fn records(&self) -> &[SwapRecord] {
@@ -164,7 +170,8 @@ impl Swaps {
             Ok(file) => file,
             Err(e) => return self.abandon(record, children, plan, format!("saving the estimate to resume from: {e}")),
         };
-        let shadow = Shadow { shadow_cycles: self.shadow_cycles, resume_file: file.as_deref(), fault: fault.as_deref() };
+        let shadow =
+            Shadow { shadow_cycles: self.shadow_cycles, resume_file: file.as_deref(), fault: fault.as_deref() };
         match children.begin_swap(plan, kind, &shadow) {
             Ok(generation) => {
                 let r = &mut self.records[record];
@@ -188,7 +195,8 @@ impl Swaps {
             let r = &mut self.records[record];
             r.state = "took over".to_owned();
             let at = r.takeover_cycle.map_or_else(String::new, |c| format!(" at cycle {c}"));
-            r.detail = format!("generation {generation} took over{at}; the old observer (generation {old}) was told to exit");
+            r.detail =
+                format!("generation {generation} took over{at}; the old observer (generation {old}) was told to exit");
             eprintln!("eddy up: swap to {}: {}", r.kind, r.detail);
             self.current = None;
             return;
@@ -217,7 +225,13 @@ impl Swaps {
     }
 
     fn record(&mut self, kind: ObserverKind, state: &str) -> usize {
-        self.records.push(SwapRecord { kind: kind.to_string(), state: state.to_owned(), generation: None, takeover_cycle: None, detail: String::new() });
+        self.records.push(SwapRecord {
+            kind: kind.to_string(),
+            state: state.to_owned(),
+            generation: None,
+            takeover_cycle: None,
+            detail: String::new(),
+        });
         self.records.len() - 1
     }
 }
