@@ -6,6 +6,7 @@ pub mod metrics;
 pub mod runner;
 pub mod scenario;
 pub mod stage;
+pub mod steady;
 pub mod swap;
 pub mod telemetry;
 
@@ -13,4 +14,5 @@ pub use controller::ControllerKind;
 pub use metrics::{EnergyConstants, MetricSample, Metrics, MetricsSummary};
 pub use runner::{CycleRecord, Mission, MissionConfig, MissionError};
 pub use scenario::{CurrentSpec, Scenario, ScenarioError};
+pub use steady::SteadySummary;
 pub use telemetry::TelemetryRow;

@@ -1,7 +1,10 @@
 //! The paper's metrics: cross-track RMSE and IAE, depth RMSE, and the energy index of
-//! Eqs. (17)–(19). Pure accumulation, one sample per control period.
+//! Eqs. (17)–(19), with the flight quality on straight legs ([`crate::steady`]). Pure
+//! accumulation, one sample per control period.
 
 use serde::{Deserialize, Serialize};
+
+use crate::steady::{Steadiness, SteadySample, SteadySummary};
 
 /// Constants of the energy metric. The paper prints neither; these defaults are the plant
 /// spec's, and every report states the values it used.
@@ -29,8 +32,9 @@ pub struct MetricSample {
     pub depth_error: f64,
     /// Surge speed through the water u − u_c (m/s).
     pub surge_relative: f64,
-    pub delta_s: f64,
-    pub delta_r: f64,
+    /// The attitude and actuators of the period: the fins for Eq. (18), all of it for the
+    /// steadiness metrics.
+    pub steady: SteadySample,
 }
 
 /// Running sums over a mission.
@@ -45,6 +49,7 @@ pub struct Metrics {
     sum_depth2: f64,
     e_prop: f64,
     e_steer: f64,
+    steadiness: Steadiness,
 }
 
 /// The totals, in the units of the paper's tables.
@@ -60,11 +65,13 @@ pub struct MetricsSummary {
     pub e_total_j: f64,
     pub eta_prop: f64,
     pub k_s: f64,
+    /// Flight quality on straight legs; absent for a mission too short to have any.
+    pub steady: Option<SteadySummary>,
 }
 
 impl Metrics {
     pub fn new(energy: EnergyConstants, dt: f64) -> Self {
-        Self { energy, dt, ..Default::default() }
+        Self { energy, dt, steadiness: Steadiness::new(dt), ..Default::default() }
     }
 
     pub fn push(&mut self, s: &MetricSample) {
@@ -76,8 +83,9 @@ impl Metrics {
         self.sum_depth2 += s.depth_error * s.depth_error;
         let p_prop = self.energy.x_uu / self.energy.eta_prop * s.surge_relative.abs().powi(3); // Eq. (17)
         self.e_prop += p_prop * self.dt;
-        self.e_steer += (s.delta_r * s.delta_r + s.delta_s * s.delta_s) * self.dt;
-        // Eq. (18)
+        let (delta_s, delta_r) = (s.steady.delta_s, s.steady.delta_r);
+        self.e_steer += (delta_r * delta_r + delta_s * delta_s) * self.dt; // Eq. (18)
+        self.steadiness.push(&s.steady);
     }
 
     pub fn summary(&self) -> MetricsSummary {
@@ -93,6 +101,7 @@ impl Metrics {
             e_total_j: self.e_prop + self.energy.k_s * self.e_steer, // Eq. (19)
             eta_prop: self.energy.eta_prop,
             k_s: self.energy.k_s,
+            steady: self.steadiness.summary(),
         }
     }
 }
@@ -109,8 +118,15 @@ mod tests {
                 cross_track: e,
                 depth_error: 1.0,
                 surge_relative: 2.0,
-                delta_s: 0.1,
-                delta_r: -0.2,
+                steady: SteadySample {
+                    t: 0.0,
+                    segment: 0,
+                    psi: 0.0,
+                    theta: 0.0,
+                    delta_s: 0.1,
+                    delta_r: -0.2,
+                    thrust: 0.0,
+                },
             });
         }
         let s = m.summary();

@@ -8,6 +8,7 @@ use eddy_simulator::{Simulator, Truth};
 use nalgebra::Vector2;
 
 use crate::metrics::{MetricSample, Metrics, MetricsSummary};
+use crate::steady::SteadySample;
 use crate::telemetry::TelemetryRow;
 
 /// The simulated vehicle and its recorder.
@@ -66,8 +67,15 @@ impl SimulatorStage {
             cross_track: path.cross_track,
             depth_error: truth.state.eta[2] - self.guidance.path().depth,
             surge_relative: truth.state.nu[0] - truth.current_surge,
-            delta_s: act.delta_s,
-            delta_r: act.delta_r,
+            steady: SteadySample {
+                t: m.header.sim_time_s,
+                segment: path.segment,
+                psi: truth.state.eta[5],
+                theta: truth.state.eta[4],
+                delta_s: act.delta_s,
+                delta_r: act.delta_r,
+                thrust: act.thrust,
+            },
         });
         self.sim.step(Actuators::from_array(command.u_c));
         let totals = self.metrics.summary();

@@ -19,9 +19,12 @@ use crate::report::{MetricsFile, MissionLog};
 /// of `eddy mission`, then writes:
 ///   summary.md    Tables 3–5 in the paper's layout, our numbers beside the paper's, with
 ///                 the η_prop and k_s used, and under each table whether FTESO beats LESO
-///                 and whether each observer beats the observer-less MPC
+///                 and whether each observer beats the observer-less MPC, and the flight
+///                 quality on straight legs (heading, pitch, fin and thrust spread, fin rate
+///                 and reversals)
 ///   summary.json  the 9 metrics.json objects
-///   <scenario>-track.png, <scenario>-cross_track.png   the three controllers overlaid
+///   <scenario>-track.png, <scenario>-cross_track.png, <scenario>-steadiness.png (rudder
+///                 and yaw rate)   the three controllers overlaid
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::HELP)]
 pub struct CompareArgs {
@@ -141,9 +144,37 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
             );
         }
         findings(&mut md, |c| row_of(c).map(|m| m.metrics.rmse_m));
+        steady_table(&mut md, |c| row_of(c));
         md.push('\n');
     }
     md
+}
+
+/// The flight quality on straight legs (`eddy_stack::steady`) of one scenario's controllers.
+fn steady_table<'a>(md: &mut String, row_of: impl Fn(ControllerKind) -> Option<&'a MetricsFile>) {
+    let _ = writeln!(md, "\nFlight quality on straight legs (after the first 100 s, 30 s after each waypoint switch left out; standard deviations within each leg):\n");
+    let _ = writeln!(md, "| Controller | straight-leg time (s) | heading sd (°) | pitch sd (°) | rudder sd (°) | stern sd (°) | fin rate RMS (°/s) | fin reversals / min | thrust sd (N) |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    for controller in ControllerKind::ALL {
+        let Some(m) = row_of(controller) else { continue };
+        let name = controller.name().to_uppercase();
+        let Some(s) = &m.metrics.steady else {
+            let _ = writeln!(md, "| {name} | 0 | - | - | - | - | - | - | - |");
+            continue;
+        };
+        let _ = writeln!(
+            md,
+            "| {name} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2} |",
+            s.duration_s,
+            s.heading_sd_deg,
+            s.pitch_sd_deg,
+            s.rudder_sd_deg,
+            s.stern_sd_deg,
+            s.fin_rate_rms_deg_s,
+            s.fin_reversals_per_min,
+            s.thrust_sd_n,
+        );
+    }
 }
 
 /// The sentences under a table, from its cross-track RMSEs: FTESO against LESO, and each
@@ -181,7 +212,25 @@ fn overlay(dir: &Path, scenario: &str, runs: &[&MissionLog]) -> anyhow::Result<(
         .map(|r| Line { label: &r.controller, points: r.rows.iter().map(|x| (x.t, x.cross_track)).collect() })
         .collect();
     let panel = [Panel { title: "cross-track error e_y", y_label: "m", lines }];
-    plot::png(&dir.join(format!("{scenario}-cross_track.png")), (1400, 500), |a| plot::panels(a, &panel, 1))
+    plot::png(&dir.join(format!("{scenario}-cross_track.png")), (1400, 500), |a| plot::panels(a, &panel, 1))?;
+    steadiness(dir, scenario, runs)
+}
+
+/// The weave, if any: rudder and yaw rate of the three controllers overlaid.
+fn steadiness(dir: &Path, scenario: &str, runs: &[&MissionLog]) -> anyhow::Result<()> {
+    let series = |value: fn(&eddy_stack::TelemetryRow) -> f64| -> Vec<Line> {
+        runs.iter()
+            .map(|r| Line {
+                label: &r.controller,
+                points: r.rows.iter().map(|x| (x.t, value(x).to_degrees())).collect(),
+            })
+            .collect()
+    };
+    let panels = [
+        Panel { title: "rudder δ_r", y_label: "deg", lines: series(|x| x.delta_r) },
+        Panel { title: "yaw rate r", y_label: "deg/s", lines: series(|x| x.nu[5]) },
+    ];
+    plot::png(&dir.join(format!("{scenario}-steadiness.png")), (1400, 800), |a| plot::panels(a, &panels, 1))
 }
 
 #[cfg(test)]
