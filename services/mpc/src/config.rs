@@ -358,7 +358,12 @@ impl MpcConfig {
         check("current.drift", non_negative(c.drift), c.drift, "finite and >= 0")?;
         check("current.max_speed", positive(c.max_speed), c.max_speed, "finite and > 0")?;
         let response_ok = c.response.as_ref().is_none_or(ObserverResponse::is_valid);
-        check("current.response", response_ok, &c.response, "None, or positive Hurwitz gains (β1 β2 > β3) and τ > 0")
+        check(
+            "current.response",
+            response_ok,
+            &c.response,
+            "None, or positive Hurwitz gains (β1 β2 > β3), τ > 0, and fal with α in (0, 1], δ > 0",
+        )
     }
 
     fn validate_soft(&self) -> Result<(), MpcConfigError> {

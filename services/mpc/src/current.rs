@@ -11,7 +11,9 @@
 //! d̂ lags the true d by seconds ([`lag`]), so the model's side is passed through the same lag:
 //! each update linearises d_model at the last estimate, d_model(V) ≈ c + J V with
 //! c = d_model(V̂) − J V̂ and J = ∂d_model/∂V (forward differences), and filters c and J through
-//! the observer's response H (the filter's memory carries the earlier linearisations).
+//! the observer's response H (the filter's memory carries the earlier linearisations). For the
+//! FTESO, whose d̂ follows d through fal's amplitude-dependent gains, H is a replica of its
+//! nonlinear error dynamics with their tangent ([`lag`]).
 //!
 //! The estimate is a Kalman filter of the current and its rate of change along the track,
 //! [V; V̇]: a vehicle crossing a smooth field (the vortex) sees its current change at a rate
@@ -46,7 +48,7 @@ use eddy_model::{Actuators, Remus100, State};
 use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3x4, Matrix4, Vector2, Vector3, Vector4, Vector6};
 
 use lag::Lag;
-pub use lag::ObserverResponse;
+pub use lag::{FalFeedback, ObserverResponse};
 
 /// Forward-difference step of the Jacobian (m/s).
 const FD_STEP: f64 = 1e-4;
@@ -169,7 +171,8 @@ impl CurrentEstimator {
         }
         let (c, jac) = self.linearise(x, act);
         let signals = Matrix3::from_columns(&[c, jac.column(0).into_owned(), jac.column(1).into_owned()]);
-        let seen = self.lag.as_mut().map_or(signals, |l| l.step(&signals));
+        let estimate = self.velocity();
+        let seen = self.lag.as_mut().map_or(signals, |l| l.step(&signals, &estimate));
         let (c, jac) = (seen.column(0).into_owned(), Matrix3x2::from_columns(&[seen.column(1), seen.column(2)]));
         let target = Vector3::new(d_hat[0], d_hat[1], d_hat[2]) - c;
         if let Some((s, p)) = self.kalman_step(&jac, &target) {

@@ -36,7 +36,7 @@ use nalgebra::{Vector3, Vector6};
 pub use eddy_guidance::RefPoint;
 
 pub use config::{DisturbanceFrame, Jacobian, MpcConfig, MpcConfigError, Prediction, SoftLimits, SqpMode};
-pub use current::{CurrentEstimation, CurrentEstimator, ObserverResponse};
+pub use current::{CurrentEstimation, CurrentEstimator, FalFeedback, ObserverResponse};
 pub use sqp::Mpc;
 pub use weights::{body_disturbance, q_v, r_weight, AdaptiveWeights, R_DOF};
 

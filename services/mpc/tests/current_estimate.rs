@@ -54,7 +54,7 @@ fn rms_error(response: Option<ObserverResponse>) -> f64 {
 /// against 3.3 m/s).
 #[test]
 fn filtering_the_model_through_the_observers_lag_tracks_the_current_while_weaving() {
-    let leso = ObserverResponse { gains: [4.5, 6.75, 3.375], lowpass: Some(0.2) };
+    let leso = ObserverResponse { gains: [4.5, 6.75, 3.375], lowpass: Some(0.2), fal: None };
     let (matched, plain) = (rms_error(Some(leso)), rms_error(None));
     println!("RMS error of V̂: with the observer's response {matched:.3} m/s, without {plain:.3} m/s");
     assert!(matched < 0.3, "with the observer's response: {matched:.3} m/s");

@@ -4,8 +4,8 @@
 
 use eddy_guidance::{Guidance, GuidanceError, Path};
 use eddy_model::{Remus100, Remus100Params, State};
-use eddy_mpc::{CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
-use eddy_observer::{NominalModel, ObserverConfig};
+use eddy_mpc::{CurrentEstimator, FalFeedback, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
+use eddy_observer::{NominalModel, ObserverConfig, ObserverKind};
 use eddy_simulator::{
     ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex,
 };
@@ -99,11 +99,19 @@ impl MissionConfig {
     }
 }
 
-/// How the observer's d̂ follows the true d, for the current estimator: the ESO's small-error
-/// gains ([`ObserverConfig::linear_gains`]) and its low-pass; none without observer.
+/// How the observer's d̂ follows the true d, for the current estimator: the LESO's gains and its
+/// low-pass; for the FTESO its gains, fal's exponents and zone (the estimator runs a replica of
+/// its nonlinear error dynamics), its small-error gains ([`ObserverConfig::linear_gains`]) when
+/// δ = 0; none without observer.
 pub fn observer_response(o: &ObserverConfig) -> Option<ObserverResponse> {
     let gains = o.linear_gains()?;
-    Some(ObserverResponse { gains, lowpass: o.d_hat_lowpass_tau })
+    let fal = (o.kind == ObserverKind::Fteso && o.delta > 0.0).then(|| FalFeedback {
+        alpha: o.exponents.values(),
+        delta: o.delta,
+        substeps: o.substeps,
+    });
+    let gains = if fal.is_some() { o.beta } else { gains };
+    Some(ObserverResponse { gains, lowpass: o.d_hat_lowpass_tau, fal })
 }
 
 /// The current field a scenario names.
