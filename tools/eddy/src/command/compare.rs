@@ -144,7 +144,7 @@ fn summary_markdown(metrics: &[MetricsFile]) -> String {
             );
         }
         findings(&mut md, |c| row_of(c).map(|m| m.metrics.rmse_m));
-        steady_table(&mut md, |c| row_of(c));
+        steady_table(&mut md, row_of);
         md.push('\n');
     }
     md
