@@ -6,6 +6,9 @@ use eddy_stack::swap::SwapPlan;
 use eddy_stack::{ControllerKind, MissionConfig, Scenario};
 use indicatif::MultiProgress;
 
+use anyhow::Context as _;
+
+use crate::command::latency::GIT_COMMIT;
 use crate::command::mission::{fly, progress_bar};
 use crate::exit::{self, Failure};
 use crate::output;
@@ -25,6 +28,9 @@ use crate::report::{MetricsFile, MissionLog};
 ///   summary.json  the 9 metrics.json objects
 ///   <scenario>-track.png, <scenario>-cross_track.png, <scenario>-steadiness.png (rudder
 ///                 and yaw rate)   the three controllers overlaid
+/// With --results FILE it also replaces the section of FILE between the lines
+/// `<!-- compare:begin -->` and `<!-- compare:end -->` (docs/results.md) with summary.md,
+/// headed by the commit eddy was built from and the command.
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::HELP)]
 pub struct CompareArgs {
@@ -40,6 +46,9 @@ pub struct CompareArgs {
     /// No progress bars
     #[arg(long)]
     quiet: bool,
+    /// Also refresh the compare section of this Markdown file (docs/results.md)
+    #[arg(long, value_name = "FILE")]
+    results: Option<PathBuf>,
 }
 
 /// One controller's row of the paper's tables: RMSE (m), IAE (m·s), total energy (J).
@@ -53,6 +62,7 @@ const PAPER: [(&str, [PaperRow; 3]); 3] = [
 ];
 
 pub fn run(args: &CompareArgs) -> Result<(), Failure> {
+    let started = std::time::Instant::now();
     output::prepare_dir(&args.out, "summary.json", args.force)?;
     let mut jobs = Vec::new();
     for name in Scenario::BUILTIN {
@@ -75,7 +85,37 @@ pub fn run(args: &CompareArgs) -> Result<(), Failure> {
         overlay(&args.out, name, &runs)?;
     }
     print!("{}", summary_markdown(&metrics));
+    if let Some(file) = &args.results {
+        let heading = format!(
+            "Measured at {} with `eddy compare{}` ({:.0} s wall on {} cores).",
+            &GIT_COMMIT[..GIT_COMMIT.len().min(7)],
+            args.duration.map_or(String::new(), |d| format!(" --duration {d}")),
+            started.elapsed().as_secs_f64(),
+            std::thread::available_parallelism().map_or(1, |n| n.get()),
+        );
+        refresh_results(file, &heading, &summary_markdown(&metrics))?;
+    }
     Ok(())
+}
+
+const BEGIN: &str = "<!-- compare:begin -->";
+const END: &str = "<!-- compare:end -->";
+
+/// Replaces the lines between `BEGIN` and `END` of the Markdown file with `heading` and the
+/// summary (its title dropped, its headings one level down).
+fn refresh_results(file: &Path, heading: &str, summary: &str) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(file).with_context(|| format!("--results {}", file.display()))?;
+    let section = |marker: &str| text.lines().position(|l| l == marker);
+    let (Some(begin), Some(end)) = (section(BEGIN), section(END)) else {
+        anyhow::bail!("--results {}: no `{BEGIN}` … `{END}` section", file.display());
+    };
+    anyhow::ensure!(begin < end, "--results {}: `{END}` before `{BEGIN}`", file.display());
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out: Vec<String> = lines[..=begin].iter().map(|l| l.to_string()).collect();
+    out.extend(["".to_owned(), heading.to_owned()]);
+    out.extend(summary.lines().skip(1).map(|l| if l.starts_with("## ") { format!("#{l}") } else { l.to_owned() }));
+    out.extend(lines[end..].iter().map(|l| l.to_string()));
+    std::fs::write(file, out.join("\n") + "\n").with_context(|| format!("--results {}", file.display()))
 }
 
 /// Flies every job on a pool of one worker per core; results come back in job order.
@@ -236,6 +276,20 @@ fn steadiness(dir: &Path, scenario: &str, runs: &[&MissionLog]) -> anyhow::Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_results_section_is_replaced_and_the_rest_kept() {
+        let dir = std::env::temp_dir().join(format!("eddy-results-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("results.md");
+        std::fs::write(&file, format!("# R\n\nbefore\n{BEGIN}\nold table\n{END}\nafter\n")).unwrap();
+        refresh_results(&file, "Measured at abc.", "# title\n\n## Table 3\n| a |\n").unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert_eq!(text, format!("# R\n\nbefore\n{BEGIN}\n\nMeasured at abc.\n\n### Table 3\n| a |\n{END}\nafter\n"));
+        std::fs::write(&file, "no markers\n").unwrap();
+        assert!(refresh_results(&file, "h", "s").is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn findings_say_which_way_each_comparison_goes() {
