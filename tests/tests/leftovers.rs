@@ -47,3 +47,46 @@ fn twenty_sigkilled_runs_leave_nothing_once_the_next_has_started() {
     assert!(!run.registered());
     eprintln!("{RUNS} SIGKILLed runs: {} files each while running, none after the last", baseline.unwrap_or(0));
 }
+
+/// Issue 21, item 1: a run SIGKILLed whole (supervisor and children) is reclaimed by the next
+/// `eddy up` of any other name, files and registry entry, while a live run beside it keeps
+/// flying with its files untouched; `eddy status --all` and `eddy clean --dry-run` tell the
+/// two apart beforehand.
+#[test]
+fn a_dead_run_of_any_name_is_reclaimed_and_a_live_one_left_alone() {
+    let (live, dead, next) = (Run::new(), Run::new(), Run::new());
+    let launch = live.launch_file("paced.toml", &paced_launch(20));
+    let args = ["--launch", launch.to_str().expect("UTF-8 path"), "--scenario", "current30", "--duration", "200"];
+    let mut live_up = live.spawn_up(&args);
+    live.wait_for_cycle(5, Duration::from_secs(60));
+    let mut dead_up = dead.spawn_up(&args);
+    let status = dead.wait_for_cycle(5, Duration::from_secs(60));
+    sigkill_stack(&mut dead_up, &child_pids(&status));
+    assert!(!dead.files().is_empty() && dead.registered(), "the SIGKILLed run left its files");
+
+    let listing = |verb: &str, args: &[&str]| {
+        let out = std::process::Command::new(eddy_tests::eddy()).arg(verb).args(args).output().expect("running eddy");
+        assert!(out.status.success(), "eddy {verb}: {}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let line = |text: &str, run: &Run| text.lines().find(|l| l.starts_with(run.name.as_str())).map(str::to_owned);
+    let all = listing("status", &["--all"]);
+    assert!(line(&all, &live).is_some_and(|l| l.contains("live")), "{all}");
+    assert!(line(&all, &dead).is_some_and(|l| l.contains("dead")), "{all}");
+    let dry = listing("clean", &["--dry-run"]);
+    assert!(line(&dry, &dead).is_some_and(|l| l.contains("would be removed")), "{dry}");
+    assert!(!dead.files().is_empty(), "--dry-run removed files");
+
+    let live_files = live.files().len();
+    let out = next.up(&["--scenario", "current30", "--duration", "2"]).output().expect("running eddy up");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(dead.files().is_empty(), "left of the dead run: {:?}", dead.files());
+    assert!(!dead.registered(), "the dead run's registry entry is left");
+    let later = live.status().and_then(|s| s["cycle"].as_u64());
+    assert!(later.is_some(), "the live run stopped answering");
+    live.wait_for_cycle(later.unwrap_or(0) + 5, Duration::from_secs(60));
+    assert_eq!(live.files().len(), live_files, "the live run's files changed");
+    let down = live.eddy("down", &[]);
+    assert!(down.status.success(), "{}", String::from_utf8_lossy(&down.stderr));
+    let _ = live_up.wait();
+}

@@ -17,14 +17,14 @@ use iceoryx2::config::Config;
 use crate::IpcError;
 
 /// Where POSIX shared memory lives on Linux.
-const SHM_DIR: &str = "/dev/shm";
+pub(crate) const SHM_DIR: &str = "/dev/shm";
 
 /// The name of one run of the stack: 1 to [`RunName::MAX_LEN`] characters of
 /// `[a-z0-9-]`.
 ///
 /// It isolates the run from every other run on the machine: its service
 /// names, its file prefix and its root path all derive from it.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RunName(String);
 
 impl RunName {
@@ -64,8 +64,7 @@ impl RunName {
     /// `<iceoryx2 root>/eddy/<run>` (`/tmp/iceoryx2/eddy/<run>` on Linux):
     /// iceoryx2's `global.root_path` for this run.
     pub fn root_path(&self) -> PathBuf {
-        let default_root = Config::default().global.root_path().as_str().to_owned();
-        Path::new(&default_root).join("eddy").join(&self.0)
+        runs_root().join(&self.0)
     }
 }
 
@@ -73,6 +72,11 @@ impl fmt::Display for RunName {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.0)
     }
+}
+
+/// `<iceoryx2 root>/eddy`: where every run's root path lies.
+pub(crate) fn runs_root() -> PathBuf {
+    Path::new(Config::default().global.root_path().as_str()).join("eddy")
 }
 
 /// Deletes every file of `run`: `/dev/shm/eddy_<run>_*` and the run's root

@@ -98,7 +98,7 @@ impl Transport {
 }
 
 /// The iceoryx2 config of `run`: defaults plus the run's prefix and root path.
-fn config(run: &RunName) -> Result<Config, IpcError> {
+pub(crate) fn config(run: &RunName) -> Result<Config, IpcError> {
     let prefix = run.prefix();
     let root = run.root_path();
     let root = root.to_str().expect("run root paths are ASCII");

@@ -31,6 +31,7 @@ enum Command {
     Down(command::down::DownArgs),
     SwapObserver(command::swap_observer::SwapObserverArgs),
     Latency(command::latency::LatencyArgs),
+    Clean(command::clean::CleanArgs),
     #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::HELP)]
     Node(command::node::Node),
 }
@@ -52,6 +53,7 @@ fn main() -> ExitCode {
         Command::Down(args) => command::down::run(args),
         Command::SwapObserver(args) => command::swap_observer::run(args),
         Command::Latency(args) => command::latency::run(args),
+        Command::Clean(args) => command::clean::run(args),
         Command::Node(_) => unreachable!("dispatched above"),
     };
     exit::report(outcome)

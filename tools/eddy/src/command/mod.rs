@@ -1,6 +1,7 @@
 //! One module per verb; each holds the verb's clap struct (whose doc comment is its `--help`)
 //! and its `run` function.
 
+pub mod clean;
 pub mod compare;
 pub mod down;
 pub mod latency;

@@ -11,6 +11,8 @@ use crate::supervisor::registry;
 /// Asks the supervisor (`eddy up`) of a live run over its control socket,
 /// /tmp/eddy/runs/<run>/control.sock. Without --run it asks the only live run; with several
 /// live it lists them and fails. Entries of supervisors that died are removed on the way.
+/// With --all it lists every run with files on this machine instead, live or dead (the
+/// dead ones are what `eddy clean` removes).
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::HELP)]
 pub struct StatusArgs {
@@ -20,9 +22,18 @@ pub struct StatusArgs {
     /// Print the supervisor's JSON reply as it is
     #[arg(long)]
     json: bool,
+    /// List every run with files on this machine, live and stale
+    #[arg(long, conflicts_with_all = ["run", "json"])]
+    all: bool,
 }
 
 pub fn run(args: &StatusArgs) -> Result<(), Failure> {
+    if args.all {
+        for r in registry::reclaim(false)? {
+            println!("{:<22} {}", r.run.as_str(), crate::command::clean::describe(r.state, true));
+        }
+        return Ok(());
+    }
     let run = registry::pick(args.run.as_deref())?;
     let reply = control::request(&run, Request::Status).map_err(Failure::run_name)?;
     if args.json {

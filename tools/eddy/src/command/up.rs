@@ -87,6 +87,10 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let plan = plan(args)?;
     output::prepare_dir(&plan.out, "timeseries.csv", args.force)?;
+    // Whatever dead runs left, of any name; failing to is no reason not to fly.
+    if let Err(e) = registry::reclaim(true) {
+        eprintln!("eddy up: warning: reclaiming dead runs: {e:#}");
+    }
     let entry = registry::claim(&plan.run)?;
     let run = &plan.run;
     println!(

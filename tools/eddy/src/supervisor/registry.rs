@@ -17,7 +17,7 @@ use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context};
-use eddy_ipc::RunName;
+use eddy_ipc::{has_live_node, remove_run_files, runs_with_files, RunName};
 
 use crate::exit::Failure;
 
@@ -154,5 +154,61 @@ fn list(runs: &[String]) -> String {
         "none".into()
     } else {
         runs.join(", ")
+    }
+}
+
+/// What [`reclaim`] found of one run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunState {
+    pub run: RunName,
+    pub state: Liveness,
+}
+
+/// Whether a run is alive, and why.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Liveness {
+    /// Its supervisor answers on the control socket.
+    Supervised,
+    /// No supervisor answers, but an iceoryx2 node of the run is alive (a test's run, or the
+    /// processes of a supervisor that died alone): left untouched.
+    Unsupervised,
+    /// Nothing of it is alive: its registry entry, shared memory and iceoryx2 files are stale.
+    Dead,
+}
+
+/// Every run on this machine (a registry entry, shared memory or iceoryx2 files) and whether
+/// it is alive; with `remove`, the files and entry of every dead run are deleted. Under the
+/// registry's lock, so no run is claimed meanwhile; a live run is never touched.
+pub fn reclaim(remove: bool) -> anyhow::Result<Vec<RunState>> {
+    let _lock = lock().with_context(|| format!("cannot lock {LOCK}"))?;
+    let mut runs = runs_with_files();
+    if let Ok(entries) = fs::read_dir(ROOT) {
+        runs.extend(entries.flatten().filter_map(|e| RunName::new(&e.file_name().to_string_lossy()).ok()));
+    }
+    runs.sort();
+    runs.dedup();
+    let mut found = Vec::with_capacity(runs.len());
+    for run in runs {
+        let dir = Path::new(ROOT).join(run.as_str());
+        let state = if answers(&dir.join(SOCKET)) {
+            Liveness::Supervised
+        } else if has_live_node(&run).unwrap_or(true) {
+            Liveness::Unsupervised
+        } else {
+            Liveness::Dead
+        };
+        if remove && state == Liveness::Dead {
+            remove_run_files(&run).with_context(|| format!("removing the files of dead run {run}"))?;
+            ignore_missing(fs::remove_dir_all(&dir)).with_context(|| format!("removing {}", dir.display()))?;
+        }
+        found.push(RunState { run, state });
+    }
+    Ok(found)
+}
+
+fn ignore_missing(result: std::io::Result<()>) -> std::io::Result<()> {
+    match result {
+        Err(e) if e.kind() == ErrorKind::NotFound => Ok(()),
+        other => other,
     }
 }
