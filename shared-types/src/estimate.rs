@@ -38,7 +38,7 @@ impl TryFrom<u32> for ObserverKind {
 /// without a transient.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v3::Estimate")]
+#[type_name("eddy::v4::Estimate")]
 pub struct Estimate {
     pub header: Header,
     /// [`ObserverKind`] as `u32`.
@@ -53,10 +53,9 @@ pub struct Estimate {
     /// Estimated lumped disturbance as an earth-frame acceleration:
     /// m/s² and rad/s².
     pub z3: [f64; 6],
-    /// Disturbance handed to the MPC: `z3`, possibly low-pass filtered.
+    /// Disturbance handed to the MPC: `z3`, possibly low-pass filtered (then it is also the
+    /// filter's state, from which a hand-over continues the filter).
     pub d_hat: [f64; 6],
-    /// State of that low-pass filter.
-    pub d_hat_filter: [f64; 6],
     /// Number of measurements this observer has rejected so far.
     pub rejected_inputs: u64,
 }
@@ -80,7 +79,7 @@ impl Estimate {
     }
 
     /// Whether this estimate is unusable: `Sample::validate` fails with every finite value of the
-    /// observer's state (z1, z2, z3, d̂ and its filter) taken as in range. Those plausibility
+    /// observer's state (z1, z2, z3 and d̂) taken as in range. Those plausibility
     /// ranges are not applied: a finite estimate out of them is not corrupt but an observer that
     /// has diverged, and what the controller makes of that is the controller's choice, the same
     /// in the stack as in the in-process `eddy mission` (which the stack equals in lockstep). It
@@ -88,14 +87,7 @@ impl Estimate {
     /// validation's 100.
     pub fn malformed(&self) -> bool {
         let mut probe = *self;
-        for v in probe
-            .z1
-            .iter_mut()
-            .chain(&mut probe.z2)
-            .chain(&mut probe.z3)
-            .chain(&mut probe.d_hat)
-            .chain(&mut probe.d_hat_filter)
-        {
+        for v in probe.z1.iter_mut().chain(&mut probe.z2).chain(&mut probe.z3).chain(&mut probe.d_hat) {
             if v.is_finite() {
                 *v = 0.0;
             }
@@ -121,12 +113,11 @@ impl Sample for Estimate {
         check_values("z1", &self.z1, &POSE_BOUNDS)?;
         check_values("z2", &self.z2, &[EARTH_VELOCITY; 6])?;
         check_values("z3", &self.z3, &[DISTURBANCE; 6])?;
-        check_values("d_hat", &self.d_hat, &[DISTURBANCE; 6])?;
-        check_values("d_hat_filter", &self.d_hat_filter, &[DISTURBANCE; 6])
+        check_values("d_hat", &self.d_hat, &[DISTURBANCE; 6])
     }
 }
 
-const _: () = assert!(size_of::<Estimate>() == 328 && align_of::<Estimate>() == 8);
+const _: () = assert!(size_of::<Estimate>() == 280 && align_of::<Estimate>() == 8);
 
 #[cfg(test)]
 mod tests {
@@ -140,7 +131,7 @@ mod tests {
         assert!(e.validate().is_err() && !e.malformed());
         for bad in [
             Estimate { z3: [f64::NAN; 6], ..e },
-            Estimate { d_hat_filter: [0.0, 0.0, 0.0, 0.0, 0.0, f64::NEG_INFINITY], ..e },
+            Estimate { d_hat: [0.0, 0.0, 0.0, 0.0, 0.0, f64::NEG_INFINITY], ..e },
             Estimate { kind: 99, ..e },
             Estimate { flags: 1 << 20, ..e },
         ] {
@@ -162,7 +153,6 @@ mod tests {
             z2: [1.5, 0.1, -0.05, 0.01, 0.02, -0.03],
             z3: [0.2, -0.1, 0.05, 0.0, 0.01, -0.02],
             d_hat: [0.19, -0.1, 0.05, 0.0, 0.01, -0.02],
-            d_hat_filter: [0.19, -0.1, 0.05, 0.0, 0.01, -0.02],
             rejected_inputs: 1,
         }
     }
@@ -176,9 +166,8 @@ mod tests {
         assert_eq!(offset_of!(Estimate, z2), 128);
         assert_eq!(offset_of!(Estimate, z3), 176);
         assert_eq!(offset_of!(Estimate, d_hat), 224);
-        assert_eq!(offset_of!(Estimate, d_hat_filter), 272);
-        assert_eq!(offset_of!(Estimate, rejected_inputs), 320);
-        assert_eq!(size_of::<Estimate>(), 328);
+        assert_eq!(offset_of!(Estimate, rejected_inputs), 272);
+        assert_eq!(size_of::<Estimate>(), 280);
     }
 
     #[test]
@@ -197,7 +186,6 @@ mod tests {
                 ("z2", |e| &mut e.z2),
                 ("z3", |e| &mut e.z3),
                 ("d_hat", |e| &mut e.d_hat),
-                ("d_hat_filter", |e| &mut e.d_hat_filter),
             ],
         );
     }

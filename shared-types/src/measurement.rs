@@ -8,7 +8,7 @@ use crate::{header_accessors, Header, Sample};
 /// The vehicle state measured by the simulator at cycle `k`.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v3::Measurement")]
+#[type_name("eddy::v4::Measurement")]
 pub struct Measurement {
     pub header: Header,
     /// Pose eta = (x, y, z, phi, theta, psi) in NED: m, m, m (positive

@@ -330,16 +330,10 @@ fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
         4 => e.kind = 3 + (bits.next() % 1000) as u32,
         5 => e.flags = 1 << (8 + bits.below(24)),
         6 => {
-            for v in
-                e.z1.iter_mut()
-                    .chain(e.z2.iter_mut())
-                    .chain(e.z3.iter_mut())
-                    .chain(e.d_hat.iter_mut())
-                    .chain(e.d_hat_filter.iter_mut())
-            {
+            for v in e.z1.iter_mut().chain(e.z2.iter_mut()).chain(e.z3.iter_mut()).chain(e.d_hat.iter_mut()) {
                 *v = bits.any();
             }
-            e.d_hat_filter[bits.below(6)] = f64::NAN;
+            e.z2[bits.below(6)] = f64::NAN;
         }
         _ => {
             // Valid, but of a finished cycle, or of an older generation than the one in charge.

@@ -1,10 +1,14 @@
-//! Issue 7, item 5: every binary documents its exit codes, one per fault class, in `--help`.
+//! Issue 7, item 5: every binary documents its exit codes, one per fault class, in `--help`;
+//! issue 18, item 4: one table for `eddy` and its services, the same codes everywhere.
 
 use std::process::Command;
 
 use std::path::Path;
 
 use eddy_tests::{binary, eddy};
+
+/// The table's codes: 0 success … 7 peer lost.
+const ALL: [&str; 8] = ["0", "1", "2", "3", "4", "5", "6", "7"];
 
 fn help(exe: &Path, args: &[&str]) -> String {
     let output = Command::new(exe).args(args).arg("--help").output().expect("running --help");
@@ -45,20 +49,20 @@ fn the_cli_verbs_list_their_exit_codes() {
         &["maneuver"],
         &["compare"],
     ] {
-        assert_codes(verb, &["0", "1", "2", "3", "4", "5"]);
+        assert_codes(verb, &ALL);
     }
 }
 
 #[test]
 fn the_nodes_list_their_exit_codes() {
     for node in [&["node"][..], &["node", "simulator"], &["node", "observer"], &["node", "mpc"]] {
-        assert_codes(node, &["0", "1", "2", "4", "5", "6"]);
+        assert_codes(node, &ALL);
     }
 }
 
 #[test]
 fn the_stand_alone_service_binaries_list_their_exit_codes() {
     for bin in ["eddy-simulator", "eddy-observer", "eddy-mpc"] {
-        assert_codes_of(&binary(bin), &[], &["0", "1", "2", "4", "5", "6"]);
+        assert_codes_of(&binary(bin), &[], &ALL);
     }
 }

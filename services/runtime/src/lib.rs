@@ -1,8 +1,9 @@
 //! What every service process of the stack shares: its common command line ([`NodeArgs`]),
-//! the shutdown flag set by SIGTERM / SIGINT, CPU pinning, the clock mode, and one exit code per
-//! fault class ([`exit`]). The loops themselves live in the service crates.
+//! the shutdown flag set by SIGTERM / SIGINT, CPU pinning, the clock mode, the one exit-code
+//! table ([`exit`]), and the service loop with its input screen ([`service`]).
 
 pub mod exit;
+pub mod service;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

@@ -18,7 +18,7 @@ pub use eddy_observer::ObserverKind;
 use eddy_shared_types::{Estimate, Measurement};
 use serde::{Deserialize, Deserializer};
 
-use crate::stage::ObserverStage;
+use crate::stage::{ObserverStage, Stage};
 
 /// Shadow cycles of a swap unless configured otherwise.
 pub const DEFAULT_SHADOW_CYCLES: u64 = 10;
@@ -122,7 +122,7 @@ pub fn shadow_fault(e: &Estimate) -> Option<String> {
     if let Err(err) = e.header.validate() {
         return invalid(err.to_string());
     }
-    let fields = [("z1", &e.z1), ("z2", &e.z2), ("z3", &e.z3), ("d_hat", &e.d_hat), ("d_hat_filter", &e.d_hat_filter)];
+    let fields = [("z1", &e.z1), ("z2", &e.z2), ("z3", &e.z3), ("d_hat", &e.d_hat)];
     let (name, _) = fields.into_iter().find(|(_, v)| v.iter().any(|x| !x.is_finite()))?;
     invalid(format!("{name} is not finite"))
 }
@@ -144,8 +144,6 @@ pub struct Observers {
     shadow: Option<ObserverStage>,
     pending: VecDeque<(u64, ObserverKind)>,
     shadow_cycles: u64,
-    /// The last cycle's measurement and estimate in charge: a shadow resumes from them.
-    last: Option<(Measurement, Estimate)>,
     events: Vec<SwapEvent>,
 }
 
@@ -158,7 +156,6 @@ impl Observers {
             shadow: None,
             pending: VecDeque::new(),
             shadow_cycles: DEFAULT_SHADOW_CYCLES,
-            last: None,
             events: Vec::new(),
         }
     }
@@ -192,16 +189,16 @@ impl Observers {
                 self.shadow = None;
             }
         }
-        self.last = Some((*m, estimate));
         estimate
     }
 
-    /// The shadow, re-aligned with the last estimate in charge, takes over at cycle `seq`.
+    /// The shadow, restored from the snapshot of the one in charge (its estimate of the last
+    /// cycle), takes over at cycle `seq`.
     fn take_over(&mut self, seq: u64) {
         let mut shadow = self.shadow.take().expect("a shadow takes over");
-        let (m, e) = self.last.expect("a shadow started from the last cycle");
+        let snapshot = self.active.snapshot().expect("a shadow started from the last cycle");
         let kind = shadow.kind();
-        match shadow.realign(&e, &m) {
+        match shadow.restore(&snapshot) {
             Ok(()) => {
                 self.active = shadow;
                 self.events.push(SwapEvent::TookOver { seq, generation: self.active.generation(), kind });
@@ -210,14 +207,15 @@ impl Observers {
         }
     }
 
-    /// Starts the shadow of `kind` for cycle `seq` from the last cycle's estimate.
+    /// Starts the shadow of `kind` for cycle `seq` from the snapshot of the one in charge.
     fn begin(&mut self, kind: ObserverKind, seq: u64) {
-        let started =
-            self.last.ok_or_else(|| "there is no estimate to resume from yet".to_owned()).and_then(|(m, e)| {
-                let config = ObserverConfig { kind, ..self.config.clone() };
-                ObserverStage::shadow(config, self.active.generation() + 1, &e, &m, self.shadow_cycles)
-                    .map_err(|e| e.to_string())
-            });
+        let snapshot = self.active.snapshot();
+        let pair = snapshot.as_ref().and_then(|s| Some((s.estimate(), s.measurement()?)));
+        let started = pair.ok_or_else(|| "there is no estimate to resume from yet".to_owned()).and_then(|(e, m)| {
+            let config = ObserverConfig { kind, ..self.config.clone() };
+            ObserverStage::shadow(config, self.active.generation() + 1, &e, &m, self.shadow_cycles)
+                .map_err(|e| e.to_string())
+        });
         match started {
             Ok(shadow) => self.shadow = Some(shadow),
             Err(why) => self.events.push(SwapEvent::Abandoned { seq, kind, why }),

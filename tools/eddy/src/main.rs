@@ -15,7 +15,7 @@ use clap::{Parser, Subcommand};
 
 /// eddy: a real-time control stack for the REMUS 100 AUV.
 #[derive(Parser)]
-#[command(name = "eddy", version, after_long_help = exit::HELP)]
+#[command(name = "eddy", version, after_long_help = exit::help())]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -31,7 +31,7 @@ enum Command {
     Down(command::down::DownArgs),
     SwapObserver(command::swap_observer::SwapObserverArgs),
     Latency(command::latency::LatencyArgs),
-    #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::HELP)]
+    #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::help())]
     Node(command::node::Node),
 }
 

@@ -5,8 +5,9 @@ use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use eddy_runtime::service::Screen;
 use eddy_runtime::{ClockMode, Fault};
-use eddy_shared_types::{Command, MpcStatus, Sample};
+use eddy_shared_types::{Command, MpcStatus};
 use eddy_stack::telemetry::{self, TelemetryRow};
 use eddy_stack::MetricsSummary;
 use serde::Serialize;
@@ -44,6 +45,10 @@ pub struct Recorder {
     timing: BufWriter<File>,
     mode: ClockMode,
     counts: RunSummary,
+    /// The commands' screen; its floor is the cycle before the one flown.
+    commands: Screen,
+    /// Usable commands of a cycle not flown yet (counted as stale).
+    early: u64,
     rows: u64,
 }
 
@@ -62,18 +67,23 @@ impl Recorder {
         writeln!(timeseries, "{}", telemetry::header()).map_err(io)?;
         let mut timing = create(&dir.join("timing.csv"))?;
         writeln!(timing, "step,solve_us,cycle_us").map_err(io)?;
-        Ok(Self { dir: dir.to_owned(), timeseries, timing, mode, counts: RunSummary::default(), rows: 0 })
+        let (counts, commands) = (RunSummary::default(), Screen::default());
+        Ok(Self { dir: dir.to_owned(), timeseries, timing, mode, counts, commands, early: 0, rows: 0 })
     }
 
     /// Sorts an arriving command: the valid one of cycle `k` goes to `found`, the rest is
     /// counted (invalid: rejected; another cycle's: stale).
     pub fn screen(&mut self, c: &Command, k: u64, found: &mut Option<Command>) {
-        if c.validate().is_err() {
-            self.counts.rejected_commands += 1;
-        } else if c.header.seq != k {
-            self.counts.stale_commands += 1;
-        } else {
+        if let Some(before) = k.checked_sub(1) {
+            self.commands.done(before);
+        }
+        if !self.commands.pass(c) {
+            return;
+        }
+        if c.header.seq == k {
             *found = Some(*c);
+        } else {
+            self.early += 1;
         }
     }
 
@@ -101,7 +111,11 @@ impl Recorder {
     }
 
     pub fn summary(&self) -> RunSummary {
-        self.counts.clone()
+        RunSummary {
+            rejected_commands: self.commands.invalid,
+            stale_commands: self.commands.old + self.early,
+            ..self.counts.clone()
+        }
     }
 
     fn flush(&mut self) -> Result<(), Fault> {

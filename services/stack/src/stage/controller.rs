@@ -120,6 +120,26 @@ impl ControllerStage {
     }
 }
 
+/// The MPC restarts cold: no state is carried over (its warm start rebuilds within cycles).
+impl super::Stage for ControllerStage {
+    type Input = (Measurement, Estimate);
+    type Output = Decision;
+    type Snapshot = ();
+    type Error = std::convert::Infallible;
+
+    fn process(&mut self, (m, e): &(Measurement, Estimate)) -> Decision {
+        ControllerStage::process(self, m, e)
+    }
+
+    fn snapshot(&self) -> Option<()> {
+        None
+    }
+
+    fn restore(&mut self, (): &()) -> Result<(), Self::Error> {
+        Ok(())
+    }
+}
+
 fn status_code(s: MpcStatus) -> u32 {
     (match s {
         MpcStatus::Converged => st::MpcStatus::Converged,

@@ -94,3 +94,24 @@ impl SimulatorStage {
         }
     }
 }
+
+/// The simulator owns the clock and the results: it is never restarted, so it has no snapshot.
+/// Its input is the cycle's command with the period's telemetry flags (after [`SimulatorStage::measure`]).
+impl super::Stage for SimulatorStage {
+    type Input = (Command, u32);
+    type Output = TelemetryRow;
+    type Snapshot = ();
+    type Error = std::convert::Infallible;
+
+    fn process(&mut self, (command, flags): &(Command, u32)) -> TelemetryRow {
+        self.apply(command, *flags)
+    }
+
+    fn snapshot(&self) -> Option<()> {
+        None
+    }
+
+    fn restore(&mut self, (): &()) -> Result<(), Self::Error> {
+        Ok(())
+    }
+}

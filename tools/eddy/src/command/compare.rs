@@ -23,7 +23,7 @@ use crate::report::{MetricsFile, MissionLog};
 ///   summary.json  the 9 metrics.json objects
 ///   <scenario>-track.png, <scenario>-cross_track.png   the three controllers overlaid
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct CompareArgs {
     /// Output directory
     #[arg(long, value_name = "DIR", default_value = "out/compare")]

@@ -15,7 +15,7 @@ const PATIENCE: Duration = Duration::from_secs(60);
 /// flushes its files), then the others, writes the results and exits. Returns once it has.
 /// Without --run it stops the only live run; with several live it lists them and fails.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct DownArgs {
     /// The run to stop [default: the only live one]
     #[arg(long, value_name = "NAME")]

@@ -43,7 +43,7 @@ const NS_PER_US: f64 = 1e3;
 ///
 /// `eddy latency report DIR` prints and plots a saved report again.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true, after_long_help = exit::help())]
 pub struct LatencyArgs {
     #[command(subcommand)]
     saved: Option<Saved>,
@@ -71,7 +71,7 @@ enum Saved {
 }
 
 #[derive(Debug, clap::Args)]
-#[command(after_long_help = exit::HELP)]
+#[command(after_long_help = exit::help())]
 struct ReportArgs {
     /// The directory `eddy latency` wrote its report into
     dir: PathBuf,

@@ -35,7 +35,7 @@ use crate::plot::{self, Line, Panel};
 ///   summary.json    the final state and the wall time of the simulation loop
 /// A directory that already holds a timeseries.csv is refused unless --force is given.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, allow_negative_numbers = true, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, allow_negative_numbers = true, after_long_help = exit::help())]
 pub struct Maneuver {
     /// Propeller thrust (N), 0 … 200
     #[arg(long, value_name = "N", default_value_t = Remus100Params::default().t_cruise,

@@ -35,7 +35,7 @@ use crate::report::{self, MissionLog};
 ///   track.png, track3d.png, cross_track.png, disturbance.png (d̂ against d), states.png,
 ///   energy.png, weights.png
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct MissionArgs {
     /// current30, current120, vortex, or a scenario .toml file
     #[arg(long, default_value = "vortex")]

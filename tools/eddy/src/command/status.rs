@@ -12,7 +12,7 @@ use crate::supervisor::registry;
 /// /tmp/eddy/runs/<run>/control.sock. Without --run it asks the only live run; with several
 /// live it lists them and fails. Entries of supervisors that died are removed on the way.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct StatusArgs {
     /// The run to ask [default: the only live one]
     #[arg(long, value_name = "NAME")]

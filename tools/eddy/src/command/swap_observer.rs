@@ -20,7 +20,7 @@ const PATIENCE: Duration = Duration::from_secs(30);
 /// stays in charge. Waits until the swap has settled and prints how (exit code 1 when it was
 /// abandoned). `eddy status` lists the run's swaps.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct SwapObserverArgs {
     /// fteso, leso or none
     kind: ObserverKind,

@@ -47,7 +47,7 @@ use crate::supervisor::{self, registry, Ending, Outcome, Plan};
 ///                    rows kept, restarts; the CSVs are cut to complete rows, exit code 5
 ///   metrics.json and the figures, as `eddy mission`
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct UpArgs {
     /// Launch file (TOML) [default: the built-in one]
     #[arg(long, value_name = "FILE.toml")]

@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use eddy_ipc::Transport;
 use eddy_runtime::exit as node_exit;
 use eddy_shared_types::{Estimate, Measurement};
+use eddy_stack::stage::ObserverSnapshot;
 use eddy_stack::swap::ObserverKind;
 
 use super::control::ProcessStatus;
@@ -317,7 +318,7 @@ impl Process {
         }
         let refusal = if status.success() {
             Some("it is not restarted after a clean exit".to_owned())
-        } else if status.code() == Some(node_exit::CONFIG.into()) {
+        } else if status.code() == Some(node_exit::USAGE.into()) {
             Some("a configuration error is not restarted".to_owned())
         } else if self.spec.restart != Some(Restart::OnFailure) {
             Some("its restart policy is \"never\"".to_owned())
@@ -423,11 +424,12 @@ fn observer_flags(cmd: &mut Command, p: &Process, resume_file: Option<&Path>, sh
     }
 }
 
-/// Writes `e` (with the measurement of its cycle, `at`) where a restarted or swapped-in
-/// observer's `--resume-file` reads it: the run's registry directory, removed with the run.
+/// Writes the observer stage's snapshot of `e` (with the measurement of its cycle, `at`) where
+/// a restarted or swapped-in observer's `--resume-file` reads it: the run's registry
+/// directory, removed with the run.
 pub fn save_resume(plan: &Plan, e: &Estimate, at: Option<&Measurement>) -> io::Result<PathBuf> {
-    let path = Path::new(super::registry::ROOT).join(plan.run.as_str()).join("resume-estimate.txt");
-    std::fs::write(&path, eddy_observer_node::resume_text(e, at))?;
+    let path = Path::new(super::registry::ROOT).join(plan.run.as_str()).join("resume.json");
+    std::fs::write(&path, ObserverSnapshot::of(e, at).to_json())?;
     Ok(path)
 }
 
@@ -451,17 +453,9 @@ fn detach(mut cmd: Command) -> Command {
     cmd
 }
 
-/// "exited with code 5 (peer lost)", "was killed by signal 9".
+/// "exited with code 7 (peer lost)", "was killed by signal 9".
 fn describe(status: ExitStatus) -> String {
-    let class = |code: i32| match u8::try_from(code) {
-        Ok(node_exit::OK) => " (ok)",
-        Ok(node_exit::RUNTIME) => " (runtime failure)",
-        Ok(node_exit::CONFIG) => " (configuration error)",
-        Ok(node_exit::TRANSPORT) => " (transport failure)",
-        Ok(node_exit::PEER_LOST) => " (peer lost)",
-        Ok(node_exit::OUTPUT) => " (output failure)",
-        _ => "",
-    };
+    let class = |code: i32| node_exit::name(code).map(|name| format!(" ({name})")).unwrap_or_default();
     match (status.code(), status.signal()) {
         (Some(code), _) => format!("exited with code {code}{}", class(code)),
         (_, Some(signal)) => format!("was killed by signal {signal}"),
