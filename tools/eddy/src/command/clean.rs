@@ -11,7 +11,7 @@ use crate::supervisor::registry::{self, Liveness};
 /// before it starts. Prints one line per run: live (supervised), live (no supervisor), or
 /// removed (with --dry-run: dead, would be removed).
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct CleanArgs {
     /// Say what would be removed, remove nothing
     #[arg(long)]

@@ -32,7 +32,7 @@ use crate::report::{MetricsFile, MissionLog};
 /// `<!-- compare:begin -->` and `<!-- compare:end -->` (docs/results.md) with summary.md,
 /// headed by the commit eddy was built from and the command.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct CompareArgs {
     /// Output directory
     #[arg(long, value_name = "DIR", default_value = "out/compare")]

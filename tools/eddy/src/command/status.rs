@@ -14,7 +14,7 @@ use crate::supervisor::registry;
 /// With --all it lists every run with files on this machine instead, live or dead (the
 /// dead ones are what `eddy clean` removes).
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct StatusArgs {
     /// The run to ask [default: the only live one]
     #[arg(long, value_name = "NAME")]
