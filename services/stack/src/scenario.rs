@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use eddy_mpc::MpcConfig;
 use eddy_observer::Exponents;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::metrics::EnergyConstants;
 use crate::stage::controller::VelocitySource;
@@ -40,7 +40,7 @@ fn builtin_duration(name: &str) -> f64 {
 
 /// A closed-loop mission. Every field has the paper's value as its default, so a scenario file
 /// names only what it changes.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scenario {
     pub name: String,
@@ -59,7 +59,7 @@ pub struct Scenario {
 }
 
 /// The ocean current of a scenario.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum CurrentSpec {
     None,
@@ -78,7 +78,7 @@ pub enum CurrentSpec {
 }
 
 /// Measurement noise standard deviations and seed.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NoiseSpec {
     /// σ of η = [x, y, z (m), φ, θ, ψ (rad)].
@@ -89,7 +89,7 @@ pub struct NoiseSpec {
 }
 
 /// Controller settings a scenario may override; unset fields keep the controller's defaults.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerOverrides {
     /// Nominal speed of the guidance (m/s).
@@ -114,7 +114,7 @@ pub struct ControllerOverrides {
 }
 
 /// `fteso_exponents` as written in a scenario file: a number (α) or a name.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum FtesoExponents {
     Alpha(f64),
