@@ -125,6 +125,65 @@ pub fn panels(area: &Area, panels: &[Panel], cols: usize) -> anyhow::Result<()> 
     Ok(())
 }
 
+/// A line chart of `lines` against x, with the axes labelled `labels` (x, y).
+pub fn xy(area: &Area, title: &str, labels: (&str, &str), lines: &[Line]) -> anyhow::Result<()> {
+    let (x, y) = (padded(lines, |p| p.0), padded(lines, |p| p.1));
+    chart(area, title, labels, |_| (x, y), lines)
+}
+
+/// A polar plot: each line's points are (direction in degrees from north toward east, radius),
+/// north up, east right, with rings labelled in the radius's units. A line that goes more
+/// than half way round is closed. The outer ring is `r_max` (so that panels side by side
+/// share a scale).
+pub fn polar(area: &Area, title: &str, lines: &[Line], r_max: f64) -> anyhow::Result<()> {
+    let area = area.titled(title, ("sans-serif", 16)).map_err(plot_error)?;
+    let r_max = if r_max > 0.0 && r_max.is_finite() { r_max * 1.05 } else { 1.0 };
+    let (w, h) = area.dim_in_pixel();
+    let side = w.min(h).saturating_sub(2 * MARGIN);
+    let area = area.margin((h - side) / 2, (h - side) / 2, (w - side) / 2, (w - side) / 2);
+    let edge = r_max * 1.18;
+    let mut chart = ChartBuilder::on(&area).build_cartesian_2d(-edge..edge, -edge..edge).map_err(plot_error)?;
+    let at = |deg: f64, r: f64| (r * deg.to_radians().sin(), r * deg.to_radians().cos());
+    let grey = RGBColor(200, 200, 200);
+    for k in 1..=4 {
+        let r = r_max * f64::from(k) / 4.0;
+        let ring: Vec<(f64, f64)> = (0..=120).map(|i| at(f64::from(i) * 3.0, r)).collect();
+        chart.draw_series(LineSeries::new(ring, grey.stroke_width(1))).map_err(plot_error)?;
+        let label = if r_max >= 100.0 { format!("{r:.3e}") } else { format!("{r:.2}") };
+        chart
+            .draw_series([Text::new(label, at(45.0, r), ("sans-serif", 12).into_font().color(&RGBColor(90, 90, 90)))])
+            .map_err(plot_error)?;
+    }
+    for deg in (0..360).step_by(30) {
+        let deg = f64::from(deg);
+        chart.draw_series(LineSeries::new([(0.0, 0.0), at(deg, r_max)], grey.stroke_width(1))).map_err(plot_error)?;
+        let (x, y) = at(deg, r_max * 1.1);
+        chart
+            .draw_series([Text::new(
+                format!("{deg:.0}°"),
+                (x - r_max * 0.05, y + r_max * 0.03),
+                ("sans-serif", 13).into_font(),
+            )])
+            .map_err(plot_error)?;
+    }
+    for (i, line) in lines.iter().enumerate() {
+        let color = COLORS[i % COLORS.len()];
+        let mut points: Vec<(f64, f64)> = line.points.iter().map(|&(d, r)| at(d, r)).collect();
+        let (lo, hi) =
+            line.points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        if line.points.len() > 2 && hi - lo > 180.0 {
+            points.push(points[0]);
+        }
+        chart
+            .draw_series(LineSeries::new(points.clone(), color.stroke_width(2)))
+            .map_err(plot_error)?
+            .label(line.label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(plot_error)?;
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
+}
+
 /// A captioned line chart with labelled axes, a mesh, and a legend when there are several lines.
 /// `ranges` gets the plotting area's (width, height) in pixels and returns the axis ranges.
 fn chart(

@@ -9,4 +9,5 @@ pub mod mission;
 pub mod node;
 pub mod status;
 pub mod swap_observer;
+pub mod sweep;
 pub mod up;
