@@ -16,6 +16,9 @@ pub const SPREAD_METRICS: [(&str, &str); 4] = [
     ("mission_time_s", "mission time (s)"),
 ];
 
+/// A figure's value for a group of runs at one speed and direction.
+type GroupValue = fn(&[&Row]) -> Option<f64>;
+
 const DIRECTION: [&str; 2] = ["current_direction_deg", "current.direction_deg"];
 const SPEED: [&str; 2] = ["current_speed_m_s", "current.speed_m_s"];
 
@@ -33,7 +36,7 @@ pub fn draw(out: &Path, axes: &[&str], rows: &[Row]) -> anyhow::Result<Vec<Strin
     }
     if let Some(direction) = axes.iter().copied().find(|k| DIRECTION.contains(k)) {
         let speed = axes.iter().copied().find(|k| SPEED.contains(k));
-        let metrics: [(&str, &str, fn(&[&Row]) -> Option<f64>); 3] = [
+        let metrics: [(&str, &str, GroupValue); 3] = [
             ("rmse", "cross-track RMSE (m)", |g| mean(g.iter().filter_map(|r| r.number("rmse_m")))),
             ("energy", "E_total (J)", |g| mean(g.iter().filter_map(|r| r.number("e_total_j")))),
             ("completion", "fraction of runs that completed the mission", |g| {
