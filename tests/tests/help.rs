@@ -44,6 +44,10 @@ fn the_cli_verbs_list_their_exit_codes() {
         &["mission"],
         &["maneuver"],
         &["compare"],
+        &["sweep"],
+        &["sweep", "list"],
+        &["sweep", "run"],
+        &["sweep", "merge"],
     ] {
         assert_codes(verb, &["0", "1", "2", "3", "4", "5"]);
     }

@@ -55,7 +55,7 @@ enum SweepCommand {
 /// per run with its index, folder name, controller, axis values, config hash and full
 /// scenario.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment)]
+#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
 struct ListArgs {
     /// The sweep file (.toml)
     file: PathBuf,

@@ -39,10 +39,11 @@ use crate::output;
 /// Kubernetes Indexed Job JOB_COMPLETION_INDEX + 1 of --shards N. Give each shard its own
 /// --out and merge them with `eddy sweep merge`.
 ///
-/// Exit codes: 0 when every run of the shard is complete (some may have failed: see the
-/// summary), 2 for a bad sweep file, 3 when --out holds another sweep, 130 when interrupted.
+/// It exits with 0 when every run of its shard is complete, also if some failed (the summary
+/// says which and why), with 3 when --out holds another sweep's runs, and with 130 when
+/// interrupted (SIGINT, SIGTERM; a second one exits at once).
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment)]
+#[command(verbatim_doc_comment, after_long_help = crate::exit::HELP)]
 pub struct RunArgs {
     /// The sweep file (.toml)
     file: PathBuf,
