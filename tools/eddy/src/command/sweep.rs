@@ -38,7 +38,7 @@ use crate::exit::{self, Failure};
 ///
 /// On a Slurm cluster: deploy/slurm/sweep.sbatch; on Kubernetes: deploy/k8s/sweep-job.yaml.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct SweepArgs {
     #[command(subcommand)]
     command: SweepCommand,
@@ -55,7 +55,7 @@ enum SweepCommand {
 /// per run with its index, folder name, controller, axis values, config hash and full
 /// scenario.
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = exit::help())]
 struct ListArgs {
     /// The sweep file (.toml)
     file: PathBuf,

@@ -32,7 +32,7 @@ use crate::exit::Failure;
 ///                  time, one line per controller
 /// --out may be one of the DIRs. Runs still missing are listed (exit code 0).
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = crate::exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = crate::exit::help())]
 pub struct MergeArgs {
     /// Output directories of `eddy sweep run` (shards of one sweep)
     #[arg(required = true, value_name = "DIR")]

@@ -43,7 +43,7 @@ use crate::output;
 /// says which and why), with 3 when --out holds another sweep's runs, and with 130 when
 /// interrupted (SIGINT, SIGTERM; a second one exits at once).
 #[derive(Debug, clap::Args)]
-#[command(verbatim_doc_comment, after_long_help = crate::exit::HELP)]
+#[command(verbatim_doc_comment, after_long_help = crate::exit::help())]
 pub struct RunArgs {
     /// The sweep file (.toml)
     file: PathBuf,
