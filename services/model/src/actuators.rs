@@ -1,6 +1,8 @@
 //! Actuators: propeller thrust, stern planes δ_s and rudder δ_r, with the range and slew limits
 //! of the paper's Table 1 enforced inside the plant, whatever the controller sends.
 
+use crate::settings::Key;
+
 /// Actuator values: thrust (N), stern planes δ_s (rad), rudder δ_r (rad).
 /// Signs: +δ_s pitches the nose down (dive); +δ_r turns the vehicle to port (r < 0).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -29,8 +31,10 @@ impl Actuators {
     }
 }
 
-/// Range and rate limits (Table 1), and the optional thrust lag.
-#[derive(Clone, Debug, PartialEq)]
+/// Range and rate limits (Table 1), and the optional thrust lag. In a settings file
+/// (`[mpc.limits]`) missing keys keep these defaults; `thrust_lag_s = 0` is no lag.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ActuatorLimits {
     /// Thrust range 0 … `thrust_max` (N): 200 N.
     pub thrust_max: f64,
@@ -38,8 +42,20 @@ pub struct ActuatorLimits {
     pub fin_max: f64,
     /// Fin slew rate ±`fin_rate_max` (rad/s): 5°/s.
     pub fin_rate_max: f64,
-    /// First-order thrust lag time constant (s); `None` (default) is an instantaneous thrust.
+    /// First-order thrust lag time constant (s); `None` (default, `0` in a file) is an
+    /// instantaneous thrust.
+    #[serde(with = "crate::settings::zero_is_none")]
     pub thrust_lag_s: Option<f64>,
+}
+
+impl ActuatorLimits {
+    /// The keys of a settings table, in order (see [`crate::settings`]).
+    pub const KEYS: &'static [Key] = &[
+        Key::new("thrust_max", "N", "finite and > 0"),
+        Key::new("fin_max", "rad", "finite and > 0"),
+        Key::new("fin_rate_max", "rad/s", "finite and > 0"),
+        Key::new("thrust_lag_s", "s, 0 = none", "finite and >= 0"),
+    ];
 }
 
 impl Default for ActuatorLimits {

@@ -10,6 +10,7 @@ pub mod actuators;
 pub mod dynamics;
 pub mod kinematics;
 pub mod params;
+pub mod settings;
 
 pub use actuators::{ActuatorLimits, ActuatorRamp, Actuators, RampSlopes};
 pub use dynamics::{DerivativeJacobian, Remus100, State};

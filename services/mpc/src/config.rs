@@ -1,16 +1,28 @@
 //! The MPC's configuration: one plain struct, defaults from the paper's Table 2 where it has a
 //! value, and [`MpcConfig::paper`] for the paper's exact layout.
+//!
+//! As settings (a scenario's `[mpc]` table) it is read with serde: every key is a field's name,
+//! a missing key keeps the default, an unknown one is refused; enums are kebab-case strings
+//! (`"lumped-disturbance"`), a variant with fields a table (`{ full = { max_iter = 50, tol = 1e-4 } }`),
+//! `limits`, `soft` and `weights` sub-tables. [`MpcConfig::KEYS`] and the sub-structs' tables
+//! give each key's unit and range, for `eddy config show` and the errors of [`MpcConfig::validate`].
+//! Not settings: `ts` (the control period, the plant's) and `current` (the scenario's
+//! `[estimator]` table).
 
+use std::fmt::Debug;
 use std::time::Duration;
 
+use eddy_model::settings::{range_of, Key};
 use eddy_model::ActuatorLimits;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::current::{CurrentEstimation, ObserverResponse};
+use crate::current::CurrentEstimation;
 use crate::weights::AdaptiveWeights;
 
 /// How many SQP iterations a cycle may take.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub enum SqpMode {
     /// One Gauss-Newton SQP step per cycle from the shifted previous plan (real-time iteration).
     RealTimeIteration,
@@ -33,7 +45,8 @@ impl SqpMode {
 }
 
 /// How the SQP linearises the predicted tracking errors with respect to the moves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Jacobian {
     /// Forward sensitivities of the RK4 prediction with the plant's analytic ∂f/∂x and ∂f/∂u
     /// (default): the exact Jacobian of the discrete prediction, one pass along the plan.
@@ -51,7 +64,8 @@ pub enum Jacobian {
 /// turns with the vehicle. Held in the earth frame, a vehicle that turns to crab sees the sway
 /// part reappear as a surge drag (0.5 m/s cross-current: about −1.5 m/s², 48 N, at an 18° crab)
 /// and the MPC does not crab; held in the body frame it does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum DisturbanceFrame {
     /// ν̇ += J(η_now)⁻¹ d̂: constant in the body frame (default).
     Body,
@@ -69,7 +83,8 @@ pub enum DisturbanceFrame {
 /// stability region. Measured on the paper's 2 m/s current toward 30° (fteso-mpc, 600 s):
 /// `LumpedDisturbance` fails 11988 of 12000 cycles (RMSE 384 m); see the crate's README for the
 /// missions with `CurrentEstimate`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Prediction {
     /// The nominal model in the current estimate V̂_c of [`MpcInput::current`] (constant in the
     /// earth frame over the horizon), plus `residual_gain` × the rest of d̂ that it does not
@@ -85,7 +100,8 @@ pub enum Prediction {
 /// Soft state constraints of Table 2 with their slack penalties. Each constraint type has one
 /// slack over the whole horizon, charged `slack_l1 · s + slack_l2 · s²`, s being the largest
 /// violation over the horizon as a fraction of the bound (s = 0.1: 10 % past it).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct SoftLimits {
     /// e_y,max (m): cross-track error. Table 2: 25 m.
     pub cross_track_max: f64,
@@ -115,6 +131,16 @@ impl Default for SoftLimits {
 }
 
 impl SoftLimits {
+    /// The keys of `[mpc.soft]`, in order (see [`eddy_model::settings`]).
+    pub const KEYS: &'static [Key] = &[
+        Key::new("cross_track_max", "m", "finite and > 0"),
+        Key::new("roll_max", "rad", "finite and > 0"),
+        Key::new("pitch_max", "rad", "finite and > 0"),
+        Key::new("yaw_deviation_max", "rad", "finite and > 0"),
+        Key::new("slack_l1", "per unit of slack", "finite and >= 0"),
+        Key::new("slack_l2", "per unit² of slack", "finite and > 0"),
+    ];
+
     /// The bounds in the order of the tracking-error components they limit (cross, φ, θ, ψ).
     pub(crate) fn bounds(&self) -> [f64; 4] {
         [self.cross_track_max, self.roll_max, self.pitch_max, self.yaw_deviation_max]
@@ -126,13 +152,16 @@ impl SoftLimits {
 /// Times: the reference and the prediction run on the grid `pred_dt`; the solver is called every
 /// `ts`. Moves: move j holds its command for `move_blocks[j]` prediction steps, the last move
 /// is held to the end of the horizon.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct MpcConfig {
     /// N_p: prediction steps. Table 2: 60.
     pub n_p: usize,
     /// N_c: moves (3 decision variables each: thrust, δ_s, δ_r). Table 2: 5.
     pub n_c: usize,
-    /// T_s (s): the control period, by which the previous plan is shifted. Paper: 0.05 s.
+    /// T_s (s): the control period, by which the previous plan is shifted. Paper: 0.05 s. Not
+    /// a setting: the plant's control period.
+    #[serde(skip)]
     pub ts: f64,
     /// Prediction step (s); the reference points are this far apart. Default 0.2 s: 60 steps
     /// give a 12 s horizon, long enough to see the overshoot of a cross-track correction (the
@@ -179,7 +208,9 @@ pub struct MpcConfig {
     /// toward 30°: gain 1 fails 4324 of 6000 cycles (RMSE 187 m), 0 none (9.9 m).
     pub residual_gain: f64,
     /// The estimator of V̂_c from d̂ that the controller runs before each cycle (the current
-    /// for `Prediction::CurrentEstimate` and for the guidance's crab angle).
+    /// for `Prediction::CurrentEstimate` and for the guidance's crab angle). Not in `[mpc]`:
+    /// a scenario's `[estimator]` table.
+    #[serde(skip)]
     pub current: CurrentEstimation,
     /// How d̂ (or its residual, with `CurrentEstimate`) is held over the horizon. Paper (Eq. 11
     /// literally): `Earth`.
@@ -211,7 +242,8 @@ pub struct MpcConfig {
     /// line-search batch starts after it has elapsed, and each QP is limited to it; the cycle
     /// then sends the best plan so far (status `TimeBudget`). `None` (default) keeps results
     /// reproducible: only iteration counts limit the work. The MPC service sets 30 ms in
-    /// realtime mode.
+    /// realtime mode. In a settings file: seconds, `0` for `None`.
+    #[serde(with = "seconds_zero_is_none")]
     pub time_budget: Option<Duration>,
 }
 
@@ -242,37 +274,109 @@ impl Default for MpcConfig {
     }
 }
 
-/// An [`MpcConfig`] field out of its range.
+/// A settings field out of its range: the dotted key (`mpc.n_c`, `estimator.d_noise`), the
+/// value and the valid range.
 #[derive(Debug, Error, Clone, PartialEq)]
-#[error("MpcConfig.{field} = {value}: must be {range}")]
+#[error("{key} = {value}: must be {range}")]
 pub struct MpcConfigError {
-    pub field: &'static str,
+    pub key: String,
     pub value: String,
     pub range: &'static str,
 }
 
-fn check(
-    field: &'static str,
-    ok: bool,
-    value: impl std::fmt::Debug,
-    range: &'static str,
-) -> Result<(), MpcConfigError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(MpcConfigError { field, value: format!("{value:?}"), range })
+/// Checks the fields of one table: `prefix` is its dotted path, `keys` its key table.
+pub(crate) struct Checker {
+    pub prefix: &'static str,
+    pub keys: &'static [Key],
+}
+
+impl Checker {
+    pub fn check(&self, name: &str, ok: bool, value: impl Debug) -> Result<(), MpcConfigError> {
+        if ok {
+            Ok(())
+        } else {
+            let range = range_of(self.keys, name);
+            Err(MpcConfigError { key: format!("{}.{name}", self.prefix), value: format!("{value:?}"), range })
+        }
     }
 }
 
-fn positive(x: f64) -> bool {
+pub(crate) fn positive(x: f64) -> bool {
     x.is_finite() && x > 0.0
 }
 
-fn non_negative(x: f64) -> bool {
+pub(crate) fn non_negative(x: f64) -> bool {
     x.is_finite() && x >= 0.0
 }
 
+/// `time_budget` in a settings file: seconds, `0` for none (TOML has no null).
+mod seconds_zero_is_none {
+    use std::time::Duration;
+
+    use serde::{de::Error, Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(value: &Option<Duration>, s: S) -> Result<S::Ok, S::Error> {
+        value.map_or(0.0, |d| d.as_secs_f64()).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Duration>, D::Error> {
+        let v = f64::deserialize(d)?;
+        if v == 0.0 {
+            return Ok(None);
+        }
+        match Duration::try_from_secs_f64(v) {
+            Ok(budget) => Ok(Some(budget)),
+            Err(_) => Err(D::Error::custom(format!("time_budget = {v}: must be 0 (none) or a finite number of s > 0"))),
+        }
+    }
+}
+
 impl MpcConfig {
+    /// The keys of `[mpc]`, in order; `limits`, `soft` and `weights` are sub-tables with the
+    /// keys of [`ActuatorLimits::KEYS`], [`SoftLimits::KEYS`] and [`AdaptiveWeights::KEYS`].
+    pub const KEYS: &'static [Key] = &[
+        Key::new("n_p", "prediction steps N_p", "1 to 1000"),
+        Key::new("n_c", "moves N_c", "1 to 50"),
+        Key::new("pred_dt", "s", "finite and > 0"),
+        Key::new("pred_substeps", "RK4 sub-steps per prediction step", ">= 1"),
+        Key::new("linearise_substeps", "RK4 sub-steps of the linearisation", "1 to pred_substeps"),
+        Key::new("jacobian", "\"analytic\" | \"finite-differences\"", "one of those"),
+        Key::new(
+            "move_blocks",
+            "prediction steps per move",
+            "n_c entries >= 1, every move starting inside the horizon (n_p)",
+        ),
+        Key::new("linearise_threads", "threads (same plans for any count)", "1 to 3 n_c"),
+        Key::new("prediction", "\"current-estimate\" | \"lumped-disturbance\"", "one of those"),
+        Key::new("residual_gain", "fraction of d̂'s residual held", "in [0, 1]"),
+        Key::new("disturbance_frame", "\"body\" | \"earth\"", "one of those"),
+        Key::new("q_eta", "Q_η on [e_along, e_cross, e_z, e_φ, e_θ, e_ψ]", "finite and >= 0"),
+        Key::new("thrust_rate_max", "N/s, inf = none", "> 0"),
+        Key::new(
+            "mode",
+            "\"real-time-iteration\" | { full = { max_iter, tol } }",
+            "max_iter >= 1, tol finite and > 0",
+        ),
+        Key::new("time_budget", "s per cycle, 0 = none", "0 or > 0"),
+    ];
+
+    /// The sub-tables of `[mpc]` and their keys.
+    pub const SUBTABLES: [(&'static str, &'static [Key]); 3] =
+        [("weights", AdaptiveWeights::KEYS), ("soft", SoftLimits::KEYS), ("limits", ActuatorLimits::KEYS)];
+
+    /// The names [`MpcConfig::preset`] knows.
+    pub const PRESETS: [&'static str; 2] = ["default", "paper"];
+
+    /// A configuration by name: `"default"` ([`MpcConfig::default`]) or `"paper"`
+    /// ([`MpcConfig::paper`]).
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "default" => Some(Self::default()),
+            "paper" => Some(Self::paper()),
+            _ => None,
+        }
+    }
+
     /// The paper's layout: prediction on T_s with d̂ lumped (Eq. 11 literally), N_c single-step
     /// moves, full SQP (50 iterations, tolerance 1e-4).
     pub fn paper() -> Self {
@@ -298,76 +402,75 @@ impl MpcConfig {
         }))
     }
 
-    /// Checks every field; the error names the first field out of range.
+    /// Checks every field (and the estimator's, `current`); the error names the first field
+    /// out of range by its dotted key (`mpc.n_c`).
     pub fn validate(&self) -> Result<(), MpcConfigError> {
-        check("n_p", self.n_p >= 1, self.n_p, ">= 1")?;
-        check("n_c", self.n_c >= 1, self.n_c, ">= 1")?;
-        check("ts", positive(self.ts), self.ts, "finite and > 0")?;
-        check("pred_dt", positive(self.pred_dt), self.pred_dt, "finite and > 0")?;
-        check("pred_substeps", self.pred_substeps >= 1, self.pred_substeps, ">= 1")?;
+        let c = Checker { prefix: "mpc", keys: Self::KEYS };
+        check_finite_positive("ts", self.ts)?;
+        c.check("n_p", (1..=1000).contains(&self.n_p), self.n_p)?;
+        c.check("n_c", (1..=50).contains(&self.n_c), self.n_c)?;
+        c.check("pred_dt", positive(self.pred_dt), self.pred_dt)?;
+        c.check("pred_substeps", self.pred_substeps >= 1, self.pred_substeps)?;
         let lin = self.linearise_substeps;
-        check("linearise_substeps", (1..=self.pred_substeps).contains(&lin), lin, "1 to pred_substeps")?;
-        self.validate_moves()?;
+        c.check("linearise_substeps", (1..=self.pred_substeps).contains(&lin), lin)?;
+        self.validate_moves(&c)?;
         let columns = 3 * self.n_c;
-        check(
-            "linearise_threads",
-            (1..=columns).contains(&self.linearise_threads),
-            self.linearise_threads,
-            "1 to 3 n_c",
-        )?;
-        check("q_eta", self.q_eta.iter().all(|&q| non_negative(q)), self.q_eta, "finite and >= 0")?;
+        c.check("linearise_threads", (1..=columns).contains(&self.linearise_threads), self.linearise_threads)?;
+        c.check("q_eta", self.q_eta.iter().all(|&q| non_negative(q)), self.q_eta)?;
         self.validate_weights()?;
         self.validate_soft()?;
-        check("residual_gain", (0.0..=1.0).contains(&self.residual_gain), self.residual_gain, "in [0, 1]")?;
-        self.validate_current()?;
+        c.check("residual_gain", (0.0..=1.0).contains(&self.residual_gain), self.residual_gain)?;
+        self.current.validate()?;
         let l = &self.limits;
-        check("limits.thrust_max", positive(l.thrust_max), l.thrust_max, "finite and > 0")?;
-        check("limits.fin_max", positive(l.fin_max), l.fin_max, "finite and > 0")?;
-        check("limits.fin_rate_max", positive(l.fin_rate_max), l.fin_rate_max, "finite and > 0")?;
-        check("thrust_rate_max", self.thrust_rate_max > 0.0, self.thrust_rate_max, "> 0 (infinite: no limit)")?;
+        let lc = Checker { prefix: "mpc.limits", keys: ActuatorLimits::KEYS };
+        lc.check("thrust_max", positive(l.thrust_max), l.thrust_max)?;
+        lc.check("fin_max", positive(l.fin_max), l.fin_max)?;
+        lc.check("fin_rate_max", positive(l.fin_rate_max), l.fin_rate_max)?;
+        lc.check("thrust_lag_s", l.thrust_lag_s.is_none_or(non_negative), l.thrust_lag_s)?;
+        c.check("thrust_rate_max", self.thrust_rate_max > 0.0, self.thrust_rate_max)?;
         if let SqpMode::Full { max_iter, tol } = self.mode {
-            check("mode.max_iter", max_iter >= 1, max_iter, ">= 1")?;
-            check("mode.tol", positive(tol), tol, "finite and > 0")?;
+            c.check("mode", max_iter >= 1 && positive(tol), self.mode)?;
         }
-        check("time_budget", self.time_budget != Some(Duration::ZERO), self.time_budget, "None or > 0")
+        c.check("time_budget", self.time_budget != Some(Duration::ZERO), self.time_budget)
     }
 
-    fn validate_moves(&self) -> Result<(), MpcConfigError> {
+    fn validate_moves(&self, c: &Checker) -> Result<(), MpcConfigError> {
         let b = &self.move_blocks;
-        check("move_blocks", b.len() == self.n_c, b, "n_c entries")?;
-        check("move_blocks", b.iter().all(|&n| n >= 1), b, "entries >= 1")?;
+        c.check("move_blocks", b.len() == self.n_c, b)?;
+        c.check("move_blocks", b.iter().all(|&n| n >= 1), b)?;
         let last_start = self.move_starts().nth(self.n_c - 1).unwrap_or(0);
-        check("move_blocks", last_start < self.n_p, b, "such that every move starts inside the horizon (n_p)")
+        c.check("move_blocks", last_start < self.n_p, b)
     }
 
     fn validate_weights(&self) -> Result<(), MpcConfigError> {
         let w = &self.weights;
-        check("weights.q_min", w.q_min.iter().all(|&q| non_negative(q)), w.q_min, "finite and >= 0")?;
+        let c = Checker { prefix: "mpc.weights", keys: AdaptiveWeights::KEYS };
+        c.check("q_min", w.q_min.iter().all(|&q| non_negative(q)), w.q_min)?;
         let ordered = w.q0.iter().zip(&w.q_min).all(|(&q0, &qm)| q0.is_finite() && q0 >= qm);
-        check("weights.q0", ordered, w.q0, "finite and >= q_min")?;
-        check("weights.lambda", w.lambda.iter().all(|&l| non_negative(l)), w.lambda, "finite and >= 0")?;
-        check("weights.r0", w.r0.iter().all(|&r| positive(r)), w.r0, "finite and > 0")?;
-        check("weights.rho", w.rho.iter().all(|&r| non_negative(r)), w.rho, "finite and >= 0")?;
-        check("weights.gamma", w.gamma.iter().all(|&g| non_negative(g)), w.gamma, "finite and >= 0")
-    }
-
-    fn validate_current(&self) -> Result<(), MpcConfigError> {
-        let c = &self.current;
-        check("current.initial_sigma", positive(c.initial_sigma), c.initial_sigma, "finite and > 0")?;
-        check("current.d_noise", positive(c.d_noise), c.d_noise, "finite and > 0")?;
-        check("current.drift", non_negative(c.drift), c.drift, "finite and >= 0")?;
-        check("current.max_speed", positive(c.max_speed), c.max_speed, "finite and > 0")?;
-        let response_ok = c.response.as_ref().is_none_or(ObserverResponse::is_valid);
-        check("current.response", response_ok, &c.response, "None, or positive Hurwitz gains (β1 β2 > β3) and τ > 0")
+        c.check("q0", ordered, w.q0)?;
+        c.check("lambda", w.lambda.iter().all(|&l| non_negative(l)), w.lambda)?;
+        c.check("r0", w.r0.iter().all(|&r| positive(r)), w.r0)?;
+        c.check("rho", w.rho.iter().all(|&r| non_negative(r)), w.rho)?;
+        c.check("gamma", w.gamma.iter().all(|&g| non_negative(g)), w.gamma)
     }
 
     fn validate_soft(&self) -> Result<(), MpcConfigError> {
         let s = &self.soft;
-        check("soft.cross_track_max", positive(s.cross_track_max), s.cross_track_max, "finite and > 0")?;
-        check("soft.roll_max", positive(s.roll_max), s.roll_max, "finite and > 0")?;
-        check("soft.pitch_max", positive(s.pitch_max), s.pitch_max, "finite and > 0")?;
-        check("soft.yaw_deviation_max", positive(s.yaw_deviation_max), s.yaw_deviation_max, "finite and > 0")?;
-        check("soft.slack_l1", non_negative(s.slack_l1), s.slack_l1, "finite and >= 0")?;
-        check("soft.slack_l2", positive(s.slack_l2), s.slack_l2, "finite and > 0")
+        let c = Checker { prefix: "mpc.soft", keys: SoftLimits::KEYS };
+        c.check("cross_track_max", positive(s.cross_track_max), s.cross_track_max)?;
+        c.check("roll_max", positive(s.roll_max), s.roll_max)?;
+        c.check("pitch_max", positive(s.pitch_max), s.pitch_max)?;
+        c.check("yaw_deviation_max", positive(s.yaw_deviation_max), s.yaw_deviation_max)?;
+        c.check("slack_l1", non_negative(s.slack_l1), s.slack_l1)?;
+        c.check("slack_l2", positive(s.slack_l2), s.slack_l2)
+    }
+}
+
+/// `ts` is not a setting (no key): set in code only, checked here.
+fn check_finite_positive(name: &'static str, v: f64) -> Result<(), MpcConfigError> {
+    if positive(v) {
+        Ok(())
+    } else {
+        Err(MpcConfigError { key: format!("mpc.{name}"), value: format!("{v:?}"), range: "finite and > 0" })
     }
 }

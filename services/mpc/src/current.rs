@@ -45,14 +45,19 @@ mod lag;
 use eddy_model::{Actuators, Remus100, State};
 use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3x4, Matrix4, Vector2, Vector3, Vector4, Vector6};
 
+use eddy_model::settings::Key;
 use lag::Lag;
+
+use crate::config::{non_negative, positive, Checker, MpcConfigError};
 pub use lag::ObserverResponse;
 
 /// Forward-difference step of the Jacobian (m/s).
 const FD_STEP: f64 = 1e-4;
 
-/// Settings of the current estimator.
-#[derive(Clone, Debug, PartialEq)]
+/// Settings of the current estimator (a scenario's `[estimator]` table; keys and ranges in
+/// [`CurrentEstimation::KEYS`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CurrentEstimation {
     /// σ_0 (m/s): the prior's standard deviation of each horizontal component around still water.
     /// Default 1: ocean currents are mostly below 2 m/s.
@@ -71,8 +76,42 @@ pub struct CurrentEstimation {
     pub rate_drift: f64,
     /// Largest speed (m/s) the estimate may take. Default 5 (the scenarios' limit).
     pub max_speed: f64,
-    /// How the observer's d̂ follows the true d; `None`: without lag (an exact d̂).
+    /// How the observer's d̂ follows the true d; `None`: without lag (an exact d̂). Not a
+    /// setting: the mission derives it from the observer that feeds d̂ (its small-error gains
+    /// and its low-pass).
+    #[serde(skip)]
     pub response: Option<ObserverResponse>,
+}
+
+impl CurrentEstimation {
+    /// The keys of `[estimator]`, in order (see [`eddy_model::settings`]).
+    pub const KEYS: &'static [Key] = &[
+        Key::new("initial_sigma", "m/s, prior σ of each component", "finite and > 0"),
+        Key::new("initial_rate_sigma", "m/s², prior σ of the rate", "finite and > 0"),
+        Key::new("d_noise", "m/s², σ of the observer's error", "finite and > 0"),
+        Key::new("drift", "m/s per √s", "finite and >= 0"),
+        Key::new("rate_drift", "m/s² per √s", "finite and >= 0"),
+        Key::new("max_speed", "m/s", "finite and > 0"),
+    ];
+
+    /// Checks every field; the error names the first out of range (`estimator.d_noise`).
+    pub fn validate(&self) -> Result<(), MpcConfigError> {
+        let c = Checker { prefix: "estimator", keys: Self::KEYS };
+        c.check("initial_sigma", positive(self.initial_sigma), self.initial_sigma)?;
+        c.check("initial_rate_sigma", positive(self.initial_rate_sigma), self.initial_rate_sigma)?;
+        c.check("d_noise", positive(self.d_noise), self.d_noise)?;
+        c.check("drift", non_negative(self.drift), self.drift)?;
+        c.check("rate_drift", non_negative(self.rate_drift), self.rate_drift)?;
+        c.check("max_speed", positive(self.max_speed), self.max_speed)?;
+        if !self.response.as_ref().is_none_or(ObserverResponse::is_valid) {
+            return Err(MpcConfigError {
+                key: "estimator.response".into(),
+                value: format!("{:?}", self.response),
+                range: "None, or positive Hurwitz gains (β1 β2 > β3) and τ > 0",
+            });
+        }
+        Ok(())
+    }
 }
 
 impl Default for CurrentEstimation {

@@ -11,13 +11,15 @@
 //!   DOF 1 (surge) for the thrust, DOF 5 (pitch) for δ_s, DOF 6 (yaw) for δ_r.
 
 use eddy_model::kinematics::rotation;
+use eddy_model::settings::Key;
 use nalgebra::{Vector3, Vector6};
 
 /// The DOF (0-based) whose disturbance sets R's entry for each actuator: surge, pitch, yaw.
 pub const R_DOF: [usize; 3] = [0, 4, 5];
 
-/// Parameters of Eqs. (13)–(14), per DOF j for Q_v and per actuator for R.
-#[derive(Clone, Debug, PartialEq)]
+/// Parameters of Eqs. (13)–(14), per DOF j for Q_v and per actuator for R (`[mpc.weights]`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct AdaptiveWeights {
     /// q_0,j: velocity weight in still water. Table 2: 50.
     pub q0: [f64; 6],
@@ -38,6 +40,18 @@ impl Default for AdaptiveWeights {
     fn default() -> Self {
         Self { q0: [50.0; 6], q_min: [10.0; 6], lambda: [0.8; 6], r0: [600.0; 3], rho: [400.0; 3], gamma: [0.8; 3] }
     }
+}
+
+impl AdaptiveWeights {
+    /// The keys of `[mpc.weights]`, in order (see [`eddy_model::settings`]).
+    pub const KEYS: &'static [Key] = &[
+        Key::new("q0", "Q_v in still water, per DOF", "finite and >= q_min"),
+        Key::new("q_min", "Q_v under a strong disturbance, per DOF", "finite and >= 0"),
+        Key::new("lambda", "s²/m or s²/rad, per DOF", "finite and >= 0"),
+        Key::new("r0", "R in still water, per actuator", "finite and > 0"),
+        Key::new("rho", "growth of R, per actuator", "finite and >= 0"),
+        Key::new("gamma", "s²/m or s²/rad, per actuator", "finite and >= 0"),
+    ];
 }
 
 /// Q_v,jj = q_min,j + (q_0,j − q_min,j) exp(−λ_j |d̂_j|), Eq. (13), with d̂ in the body frame.

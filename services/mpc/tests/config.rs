@@ -4,8 +4,9 @@ mod common;
 
 use eddy_mpc::{Mpc, MpcConfig, SqpMode};
 
-fn field_of(config: MpcConfig) -> &'static str {
-    config.validate().expect_err("invalid config accepted").field
+fn field_of(config: MpcConfig) -> String {
+    let key = config.validate().expect_err("invalid config accepted").key;
+    key.strip_prefix("mpc.").unwrap_or(&key).to_owned()
 }
 
 #[test]
@@ -26,7 +27,7 @@ fn the_error_names_the_field() {
     assert_eq!(field_of(MpcConfig { linearise_substeps: 3, ..d() }), "linearise_substeps");
     assert_eq!(field_of(MpcConfig { n_p: 20, ..d() }), "move_blocks");
     assert_eq!(field_of(MpcConfig { thrust_rate_max: 0.0, ..d() }), "thrust_rate_max");
-    assert_eq!(field_of(MpcConfig { mode: SqpMode::Full { max_iter: 0, tol: 1e-4 }, ..d() }), "mode.max_iter");
+    assert_eq!(field_of(MpcConfig { mode: SqpMode::Full { max_iter: 0, tol: 1e-4 }, ..d() }), "mode");
     let mut c = d();
     c.weights.q0[2] = 5.0;
     assert_eq!(field_of(c), "weights.q0");

@@ -1,7 +1,16 @@
 //! The observer's configuration: one plain struct whose `Default` is the tuned setting.
+//!
+//! As settings (a scenario's `[observer]` table) it is read with serde: every key is a field's
+//! name, a missing key keeps the default, an unknown one is refused; enums are kebab-case
+//! strings (`"paper-table"`), a variant with fields a table (`{ homogeneous = { alpha = 0.9 } }`).
+//! [`ObserverConfig::KEYS`] gives each key's unit and range. Not settings: `kind` (the
+//! controller's: `--controller`) and `ts` (the plant's control period).
 
 use std::fmt;
 use std::str::FromStr;
+
+use eddy_model::settings::{range_of, Key};
+use serde::{Deserialize, Serialize};
 
 /// Which observer runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -50,7 +59,8 @@ impl FromStr for ObserverKind {
 }
 
 /// The FTESO's fractional powers α1, α2, α3 of Eq. (9).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Exponents {
     /// Table 2's (0.5, 0.25, 0.125), as printed. Not the homogeneous family of Sec. 2.2.2
     /// (α = 0.5 would give α2 = 0, α3 = −0.5), so the finite-time argument of Sec. 2.2.2 does
@@ -83,7 +93,8 @@ impl Exponents {
 }
 
 /// Which earth-frame velocity the nominal model f(x1, ·) of Eq. (9) is evaluated at.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum ModelVelocity {
     /// The measured velocity, x2 = J(x1) ν_meas (default). f is then a known input, z3
     /// estimates d of Eq. (7) at the true state, and the error dynamics are exactly Eq. (10).
@@ -101,11 +112,15 @@ pub enum ModelVelocity {
 /// Observer settings. `Default` is Table 2's gains, the homogeneous exponents of Sec. 2.2.2, plus the implementation choices measured by
 /// `tests/tuning.rs` (settling after a disturbance step against ripple under pose noise
 /// σ = 0.05 m; the numbers below come from it).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct ObserverConfig {
-    /// Which observer runs. Default: FTESO.
+    /// Which observer runs. Default: FTESO. Not a setting: the controller's.
+    #[serde(skip)]
     pub kind: ObserverKind,
-    /// Sample (control) period T_s (s): 0.05 s (paper). Allowed (0, 1].
+    /// Sample (control) period T_s (s): 0.05 s (paper). Allowed (0, 1]. Not a setting: the
+    /// plant's control period.
+    #[serde(skip)]
     pub ts: f64,
     /// Gains β1, β2, β3 of Eq. (9), shared by LESO and FTESO. Default Table 2's
     /// (4.5, 6.75, 3.375) = (3ω0, 3ω0², ω0³) with ω0 = 1.5: all three poles of the linear
@@ -131,6 +146,8 @@ pub struct ObserverConfig {
     /// MPC's weights; the raw estimate stays in `state.z3`). `None` publishes z3 itself.
     /// Default `Some(0.2)`, allowed (0, 100]. Measured: it cuts the FTESO's noise ripple from
     /// 0.021 to 0.0066 m/s² (LESO 0.0057 → 0.0022) and adds ≈ 0.2 s to the settling time.
+    /// In a settings file `0` is `None` (TOML has no null).
+    #[serde(with = "eddy_model::settings::zero_is_none")]
     pub d_hat_lowpass_tau: Option<f64>,
 }
 
@@ -149,16 +166,31 @@ impl Default for ObserverConfig {
     }
 }
 
-/// A configuration value outside its allowed range.
+/// A configuration value outside its allowed range: `field` is the key (`beta`), the message
+/// names it dotted (`observer.beta`).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("observer config: {field} = {value} is outside the allowed range {allowed}")]
+#[error("observer.{field} = {value}: must be {allowed}")]
 pub struct ConfigError {
     pub field: &'static str,
-    pub value: f64,
+    pub value: String,
     pub allowed: &'static str,
 }
 
 impl ObserverConfig {
+    /// The keys of `[observer]`, in order (see [`eddy_model::settings`]).
+    pub const KEYS: &'static [Key] = &[
+        Key::new("beta", "gains β1, β2, β3 of Eq. (9)", "positive, β1 β2 > β3 (Hurwitz)"),
+        Key::new(
+            "exponents",
+            "FTESO: \"paper-table\" | { homogeneous = { alpha } }",
+            "alpha in (2/3, 1)",
+        ),
+        Key::new("model_velocity", "\"measured\" | \"estimated\"", "one of those"),
+        Key::new("delta", "Han's linear zone, m or rad", "[0, 10]"),
+        Key::new("substeps", "Euler sub-steps per sample", "1 to 1000"),
+        Key::new("d_hat_lowpass_tau", "s, 0 = no low-pass", "0 or (0, 100]"),
+    ];
+
     /// The gains the observer acts with on small errors, for a linear model of its response:
     /// β for the LESO; for the FTESO inside Han's linear zone fal's slope times β,
     /// β_i / δ^(1−α_i), and β itself without a zone (δ = 0); none for `none`.
@@ -186,29 +218,30 @@ impl ObserverConfig {
     /// Checks every field against its allowed range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let [b1, b2, b3] = self.beta;
-        check("ts", self.ts, "(0, 1] s", |v| v > 0.0 && v <= 1.0)?;
-        for (field, b) in [("beta[0]", b1), ("beta[1]", b2), ("beta[2]", b3)] {
-            check(field, b, "(0, inf)", |v| v > 0.0 && v.is_finite())?;
+        if !(self.ts > 0.0 && self.ts <= 1.0) {
+            return Err(ConfigError { field: "ts", value: format!("{}", self.ts), allowed: "(0, 1] s" });
         }
-        check("beta[0]*beta[1]-beta[2]", b1 * b2 - b3, "(0, inf) (Hurwitz)", |v| v > 0.0)?;
+        let gains_ok = self.beta.iter().all(|b| *b > 0.0 && b.is_finite()) && b1 * b2 > b3;
+        check("beta", format!("{:?}", self.beta), gains_ok)?;
         if let Exponents::Homogeneous { alpha } = self.exponents {
-            check("exponents.alpha", alpha, "(2/3, 1)", |v| v > 2.0 / 3.0 && v < 1.0)?;
+            check("exponents", format!("{:?}", self.exponents), alpha > 2.0 / 3.0 && alpha < 1.0)?;
         }
-        check("delta", self.delta, "[0, 10]", |v| (0.0..=10.0).contains(&v))?;
-        check("substeps", f64::from(self.substeps), "1..=1000", |v| (1.0..=1000.0).contains(&v))?;
+        check("delta", self.delta, (0.0..=10.0).contains(&self.delta))?;
+        check("substeps", self.substeps, (1..=1000).contains(&self.substeps))?;
         if let Some(tau) = self.d_hat_lowpass_tau {
-            check("d_hat_lowpass_tau", tau, "(0, 100] s", |v| v > 0.0 && v <= 100.0)?;
+            check("d_hat_lowpass_tau", tau, tau > 0.0 && tau <= 100.0)?;
         }
         Ok(())
     }
 }
 
-/// `Ok` when `ok(value)` holds (NaN fails every range).
-fn check(field: &'static str, value: f64, allowed: &'static str, ok: impl Fn(f64) -> bool) -> Result<(), ConfigError> {
-    if ok(value) {
+/// `Ok` when `ok` (NaN fails every range); the error quotes the key's range from
+/// [`ObserverConfig::KEYS`].
+fn check(field: &'static str, value: impl fmt::Display, ok: bool) -> Result<(), ConfigError> {
+    if ok {
         Ok(())
     } else {
-        Err(ConfigError { field, value, allowed })
+        Err(ConfigError { field, value: value.to_string(), allowed: range_of(ObserverConfig::KEYS, field) })
     }
 }
 
@@ -247,16 +280,16 @@ mod tests {
         };
         assert_eq!(bad(|c| c.ts = 0.0).field, "ts");
         assert_eq!(bad(|c| c.ts = f64::NAN).field, "ts");
-        assert_eq!(bad(|c| c.beta[1] = -1.0).field, "beta[1]");
-        assert_eq!(bad(|c| c.beta = [1.0, 1.0, 2.0]).field, "beta[0]*beta[1]-beta[2]");
+        assert_eq!(bad(|c| c.beta[1] = -1.0).field, "beta");
+        assert_eq!(bad(|c| c.beta = [1.0, 1.0, 2.0]).field, "beta");
         let e = bad(|c| c.exponents = Exponents::Homogeneous { alpha: 0.6 });
-        assert_eq!((e.field, e.allowed), ("exponents.alpha", "(2/3, 1)"));
-        assert_eq!(bad(|c| c.exponents = Exponents::Homogeneous { alpha: 1.0 }).field, "exponents.alpha");
+        assert_eq!((e.field, e.allowed), ("exponents", "alpha in (2/3, 1)"));
+        assert_eq!(bad(|c| c.exponents = Exponents::Homogeneous { alpha: 1.0 }).field, "exponents");
         assert_eq!(bad(|c| c.delta = -0.1).field, "delta");
         assert_eq!(bad(|c| c.substeps = 0).field, "substeps");
         assert_eq!(bad(|c| c.d_hat_lowpass_tau = Some(0.0)).field, "d_hat_lowpass_tau");
         let msg = bad(|c| c.substeps = 5000).to_string();
-        assert!(msg.contains("substeps") && msg.contains("1..=1000"), "{msg}");
+        assert_eq!(msg, "observer.substeps = 5000: must be 1 to 1000");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 
 use eddy_guidance::{Guidance, GuidanceError, Path};
 use eddy_model::{Remus100, Remus100Params, State};
-use eddy_mpc::{CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
+use eddy_mpc::{CurrentEstimation, CurrentEstimator, Mpc, MpcConfig, ObserverResponse, PhaseTimes};
 use eddy_observer::{NominalModel, ObserverConfig};
 use eddy_simulator::{
     ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex,
@@ -25,7 +25,8 @@ use crate::telemetry::TelemetryRow;
 /// LESO-MPC, 2.55 m/s takes 2536 s, 2.6 m/s 2411 s (2.2 m/s: ideal 4520 s).
 pub const DEFAULT_SPEED: f64 = 2.6;
 
-/// Everything a mission needs, with the scenario's overrides applied.
+/// Everything a mission needs: the scenario's settings, wired to the controller (the
+/// observer's kind) and the plant (the control period of the observer and the MPC).
 #[derive(Clone, Debug)]
 pub struct MissionConfig {
     pub scenario: Scenario,
@@ -42,23 +43,13 @@ pub struct MissionConfig {
 
 impl MissionConfig {
     pub fn new(scenario: Scenario, controller: ControllerKind) -> Self {
-        let o = &scenario.controller;
-        let mut observer = ObserverConfig { kind: controller.observer(), ..Default::default() };
-        if let Some(w0) = o.omega0 {
-            observer.beta = ObserverConfig::from_bandwidth(w0).beta;
-        }
-        if let Some(exponents) = o.fteso_exponents.as_ref().and_then(|e| e.exponents().ok()) {
-            observer.exponents = exponents;
-        }
-        let mut mpc = MpcConfig::default();
-        mpc.current.response = observer_response(&observer);
-        mpc.n_p = o.n_p.unwrap_or(mpc.n_p);
-        mpc.n_c = o.n_c.unwrap_or(mpc.n_c);
-        mpc.linearise_threads = o.linearise_threads.unwrap_or(mpc.linearise_threads);
-        mpc.linearise_substeps = o.linearise_substeps.unwrap_or(mpc.linearise_substeps);
-        let speed = o.speed_m_s.unwrap_or(DEFAULT_SPEED);
-        let velocity = o.velocity.unwrap_or(VelocitySource::of(controller));
-        Self { scenario, controller, plant: PlantConfig::default(), observer, mpc, speed, velocity }
+        let plant = PlantConfig::default();
+        let observer = ObserverConfig { kind: controller.observer(), ts: plant.ts, ..scenario.observer.clone() };
+        let current = CurrentEstimation { response: observer_response(&observer), ..scenario.estimator.clone() };
+        let mpc = MpcConfig { ts: plant.ts, current, ..scenario.mpc.clone() };
+        let speed = scenario.controller.speed_m_s;
+        let velocity = scenario.controller.velocity.unwrap_or(VelocitySource::of(controller));
+        Self { scenario, controller, plant, observer, mpc, speed, velocity }
     }
 
     /// Number of control periods the duration allows.

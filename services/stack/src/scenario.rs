@@ -1,14 +1,20 @@
 //! Scenarios: the mission (waypoints, depth, start pose, duration), the ocean current, the sensor
-//! noise and controller overrides, as a TOML file or one of the paper's built-in scenarios.
-//! A wrong key or value is an error that names it.
+//! noise, the energy constants and the controller's settings, as a TOML file or one of the
+//! paper's built-in scenarios. Every table deserializes straight into its settings struct
+//! (`[mpc]` into `MpcConfig`, `[observer]` into `ObserverConfig`, `[estimator]` into
+//! `CurrentEstimation`); a missing key keeps the default, an unknown key or a value out of range
+//! is an error that names it. Each table's keys, units and ranges are listed next to its struct
+//! (`KEYS`); `eddy config show` prints them (see [`crate::settings`]).
 
 use std::f64::consts::PI;
 
-use eddy_mpc::MpcConfig;
-use eddy_observer::Exponents;
-use serde::Deserialize;
+use eddy_model::settings::{range_of, Key};
+use eddy_mpc::{CurrentEstimation, MpcConfig};
+use eddy_observer::ObserverConfig;
+use serde::{Deserialize, Deserializer, Serialize};
 
 use crate::metrics::EnergyConstants;
+use crate::runner::DEFAULT_SPEED;
 use crate::stage::controller::VelocitySource;
 
 /// The paper's 9 waypoints, (East, North) in metres (Sec. 3.1).
@@ -40,7 +46,7 @@ fn builtin_duration(name: &str) -> f64 {
 
 /// A closed-loop mission. Every field has the paper's value as its default, so a scenario file
 /// names only what it changes.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scenario {
     pub name: String,
@@ -55,11 +61,59 @@ pub struct Scenario {
     pub current: CurrentSpec,
     pub noise: NoiseSpec,
     pub energy: EnergyConstants,
-    pub controller: ControllerOverrides,
+    pub controller: ControllerSettings,
+    /// The MPC's settings, `[mpc]`: `preset = "default" | "paper"` ([`MpcConfig::preset`]) is
+    /// the starting point, the other keys override its fields. Its `current` is not used:
+    /// the estimator's settings are `estimator`.
+    #[serde(deserialize_with = "mpc_from_preset")]
+    pub mpc: MpcConfig,
+    /// The observer's settings, `[observer]`; its `kind` is the controller's.
+    pub observer: ObserverConfig,
+    /// The current estimator's settings, `[estimator]`; its `response` follows the observer.
+    pub estimator: CurrentEstimation,
+}
+
+impl Scenario {
+    /// The keys of the file's top level, in order (see [`eddy_model::settings`]).
+    pub const KEYS: &'static [Key] = &[
+        Key::new("name", "the scenario's name, for the results", "any"),
+        Key::new("waypoints_en", "(East, North) m", "at least 2 waypoints, finite, |value| <= 1e6 m"),
+        Key::new("depth_m", "m, positive down", "0 to 6000 m"),
+        Key::new("start_eta", "x, y, z (m), roll, pitch, yaw (rad)", "finite, |roll| and |pitch| below 90°"),
+        Key::new("duration_s", "s", "greater than 0, at most 1e6 s"),
+    ];
+}
+
+/// `[mpc]`: the preset named by `preset` (default `"default"`), its fields overridden by the
+/// table's other keys; the `weights`, `soft` and `limits` sub-tables override key by key.
+fn mpc_from_preset<'de, D: Deserializer<'de>>(d: D) -> Result<MpcConfig, D::Error> {
+    use serde::de::Error;
+    let mut table = toml::Table::deserialize(d)?;
+    let preset = match table.remove("preset") {
+        None => "default".to_owned(),
+        Some(toml::Value::String(name)) => name,
+        Some(other) => return Err(D::Error::custom(format!("mpc.preset = {other}: must be a string"))),
+    };
+    let base = MpcConfig::preset(&preset).ok_or_else(|| {
+        D::Error::custom(format!("mpc.preset = \"{preset}\": must be one of {}", MpcConfig::PRESETS.join(", ")))
+    })?;
+    let toml::Value::Table(mut merged) = toml::Value::try_from(&base).map_err(D::Error::custom)? else {
+        unreachable!("a struct serializes to a table")
+    };
+    for (key, value) in table {
+        let sub = MpcConfig::SUBTABLES.iter().any(|(name, _)| *name == key);
+        match (merged.get_mut(&key), value) {
+            (Some(toml::Value::Table(base)), toml::Value::Table(given)) if sub => base.extend(given),
+            (_, value) => {
+                merged.insert(key, value);
+            }
+        }
+    }
+    MpcConfig::deserialize(toml::Value::Table(merged)).map_err(|e| D::Error::custom(format!("[mpc]: {}", e.message())))
 }
 
 /// The ocean current of a scenario.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum CurrentSpec {
     None,
@@ -77,8 +131,21 @@ pub enum CurrentSpec {
     },
 }
 
+impl CurrentSpec {
+    /// The keys of `[current]`, in order: `kind` and the kind's own.
+    pub const KEYS: &'static [Key] = &[
+        Key::new("kind", "\"none\" | \"constant\" | \"vortex\"", "one of those"),
+        Key::new("speed_m_s", "m/s (constant)", "0 to 5 m/s"),
+        Key::new("direction_deg", "° toward, from north toward east (constant)", "-360 to 360 degrees"),
+        Key::new("north_m", "m, the vortex's centre (vortex, Eq. 20)", "finite"),
+        Key::new("east_m", "m, the vortex's centre (vortex)", "finite"),
+        Key::new("radius_m", "m (vortex)", "greater than 0, at most 1e6 m"),
+        Key::new("v_max_m_s", "m/s, the peak speed (vortex)", "0 to 5 m/s"),
+    ];
+}
+
 /// Measurement noise standard deviations and seed.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NoiseSpec {
     /// σ of η = [x, y, z (m), φ, θ, ψ (rad)].
@@ -88,58 +155,52 @@ pub struct NoiseSpec {
     pub seed: u64,
 }
 
-/// Controller settings a scenario may override; unset fields keep the controller's defaults.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+impl NoiseSpec {
+    /// The keys of `[noise]`, in order.
+    pub const KEYS: &'static [Key] = &[
+        Key::new("sigma_eta", "σ of x, y, z (m), φ, θ, ψ (rad)", "0 to 100"),
+        Key::new("sigma_nu", "σ of u, v, w (m/s), p, q, r (rad/s)", "0 to 100"),
+        Key::new("seed", "the noise's random seed", "any integer >= 0"),
+    ];
+}
+
+/// The keys of `[energy]` ([`EnergyConstants`]), in order.
+pub const ENERGY_KEYS: &[Key] = &[
+    Key::new("eta_prop", "η_prop of Eq. (17)", "greater than 0, at most 1"),
+    Key::new("k_s", "J/(rad²·s), Eq. (18)", "0 or more"),
+    Key::new("x_uu", "kg/m, |X_u|u|| of Eq. (17)", "0 or more"),
+];
+
+/// The mission's wiring around the settings structs: what the MPC is told of the velocity and
+/// the guidance's speed (`[controller]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct ControllerOverrides {
-    /// Nominal speed of the guidance (m/s).
-    pub speed_m_s: Option<f64>,
-    /// Observer bandwidth ω0 (rad/s): β = (3ω0, 3ω0², ω0³).
-    pub omega0: Option<f64>,
-    /// MPC prediction horizon N_p (steps).
-    pub n_p: Option<usize>,
-    /// MPC control horizon N_c (moves).
-    pub n_c: Option<usize>,
-    /// Threads of the MPC's linearisation (1 to 3 N_c); plans are the same for any count.
-    pub linearise_threads: Option<usize>,
-    /// Fewest RK4 sub-steps per prediction step of the MPC's linearisation (1 to 2; 2 is the
-    /// exact Jacobian of its 2-sub-step prediction).
-    pub linearise_substeps: Option<u32>,
-    /// The FTESO's exponents: α of the homogeneous set (α, 2α − 1, 3α − 2), in (2/3, 1), or
-    /// `"table2"` for Table 2's printed (0.5, 0.25, 0.125). Unset: α = 0.95.
-    pub fteso_exponents: Option<FtesoExponents>,
+pub struct ControllerSettings {
     /// The ν of the MPC's state: `"measured"` (the ground velocity, default with an observer),
-    /// `"through-water"` (ν_r, no current: default without one) or `"observer"` (ν̂).
+    /// `"through-water"` (ν_r, no current: default without one) or `"observer"` (ν̂). Unset
+    /// (`None`): the controller's default.
     pub velocity: Option<VelocitySource>,
+    /// Nominal speed U of the guidance through the water (m/s).
+    pub speed_m_s: f64,
 }
 
-/// `fteso_exponents` as written in a scenario file: a number (α) or a name.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(untagged)]
-pub enum FtesoExponents {
-    Alpha(f64),
-    Named(String),
-}
-
-impl FtesoExponents {
-    /// The observer's exponents, or why the value is not one.
-    pub fn exponents(&self) -> Result<Exponents, ScenarioError> {
-        match self {
-            FtesoExponents::Alpha(alpha) if *alpha > 2.0 / 3.0 && *alpha < 1.0 => {
-                Ok(Exponents::Homogeneous { alpha: *alpha })
-            }
-            FtesoExponents::Named(name) if name == "table2" => Ok(Exponents::PaperTable),
-            FtesoExponents::Alpha(alpha) => Err(invalid("controller.fteso_exponents", *alpha, FTESO_EXPONENTS_ALLOWED)),
-            FtesoExponents::Named(name) => Err(ScenarioError::Invalid {
-                field: "controller.fteso_exponents",
-                value: format!("\"{name}\""),
-                allowed: FTESO_EXPONENTS_ALLOWED,
-            }),
-        }
+impl Default for ControllerSettings {
+    fn default() -> Self {
+        Self { velocity: None, speed_m_s: DEFAULT_SPEED }
     }
 }
 
-const FTESO_EXPONENTS_ALLOWED: &str = "α of the homogeneous set, in (2/3, 1), or \"table2\"";
+impl ControllerSettings {
+    /// The keys of `[controller]`, in order.
+    pub const KEYS: &'static [Key] = &[
+        Key::new(
+            "velocity",
+            "\"measured\" | \"through-water\" | \"observer\"",
+            "one of those; unset: measured with an observer, through-water for mpc",
+        ),
+        Key::new("speed_m_s", "m/s, the guidance's speed", "greater than 0, at most 3 m/s"),
+    ];
+}
 
 impl Default for Scenario {
     fn default() -> Self {
@@ -152,20 +213,53 @@ impl Default for Scenario {
             current: CurrentSpec::None,
             noise: NoiseSpec::default(),
             energy: EnergyConstants::default(),
-            controller: ControllerOverrides::default(),
+            controller: ControllerSettings::default(),
+            mpc: MpcConfig::default(),
+            observer: ObserverConfig::default(),
+            estimator: CurrentEstimation::default(),
         }
     }
 }
 
-/// A scenario that cannot be used: names the field and what is allowed.
+/// A scenario that cannot be used: names the key, its value and what is allowed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScenarioError {
     #[error("unknown scenario `{0}`: use current30, current120, vortex or a .toml file")]
     Unknown(String),
     #[error("scenario file: {0}")]
     Parse(String),
-    #[error("scenario field `{field}` = {value}: {allowed}")]
-    Invalid { field: &'static str, value: String, allowed: &'static str },
+    #[error("{key} = {value}: must be {range}")]
+    Invalid { key: String, value: String, range: &'static str },
+}
+
+impl ScenarioError {
+    /// The key `name` of the table `prefix` (`""`: the top level) out of the range its key
+    /// table gives.
+    fn invalid(prefix: &str, keys: &[Key], name: &str, value: impl std::fmt::Debug) -> Self {
+        let key = if prefix.is_empty() { name.to_owned() } else { format!("{prefix}.{name}") };
+        ScenarioError::Invalid { key, value: format!("{value:?}"), range: range_of(keys, name) }
+    }
+}
+
+impl From<eddy_mpc::MpcConfigError> for ScenarioError {
+    fn from(e: eddy_mpc::MpcConfigError) -> Self {
+        ScenarioError::Invalid { key: e.key, value: e.value, range: e.range }
+    }
+}
+
+impl From<eddy_observer::ConfigError> for ScenarioError {
+    fn from(e: eddy_observer::ConfigError) -> Self {
+        ScenarioError::Invalid { key: format!("observer.{}", e.field), value: e.value, range: e.allowed }
+    }
+}
+
+/// `Err` of key `name` in table `prefix` unless `ok`.
+fn check(prefix: &str, keys: &[Key], name: &str, ok: bool, value: impl std::fmt::Debug) -> Result<(), ScenarioError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ScenarioError::invalid(prefix, keys, name, value))
+    }
 }
 
 impl Scenario {
@@ -195,107 +289,64 @@ impl Scenario {
     /// Names of the built-in scenarios, in the paper's order.
     pub const BUILTIN: [&'static str; 3] = ["current30", "current120", "vortex"];
 
-    /// Parses and validates a scenario from TOML text.
+    /// Parses and validates a scenario from TOML text. A parse error names the key and its
+    /// line.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
-        let s: Self = toml::from_str(text).map_err(|e| ScenarioError::Parse(e.message().to_owned()))?;
+        let s: Self = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|span| text[..span.start].lines().count().max(1));
+            let at = line.map_or(String::new(), |l| format!(" (line {l})"));
+            ScenarioError::Parse(format!("{}{at}", e.message().trim_end()))
+        })?;
         s.validate()?;
         Ok(s)
     }
 
-    /// Checks every value against its allowed range.
+    /// Checks every value against its allowed range, the settings structs' included.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        let bad = |field, value: &dyn std::fmt::Display, allowed| {
-            Err(ScenarioError::Invalid { field, value: value.to_string(), allowed })
-        };
-        if self.waypoints_en.len() < 2 {
-            return bad("waypoints_en", &self.waypoints_en.len(), "at least 2 waypoints");
-        }
-        if !self.waypoints_en.iter().flatten().all(|v| v.is_finite() && v.abs() <= 1e6) {
-            return bad("waypoints_en", &"a non-finite or huge value", "finite, |value| <= 1e6 m");
-        }
-        if !(0.0..=6000.0).contains(&self.depth_m) {
-            return bad("depth_m", &self.depth_m, "0 to 6000 m");
-        }
-        if !(self.duration_s > 0.0 && self.duration_s <= 1e6) {
-            return bad("duration_s", &self.duration_s, "greater than 0, at most 1e6 s");
-        }
-        if !self.start_eta.iter().all(|v| v.is_finite())
-            || self.start_eta[3].abs() >= PI / 2.0
-            || self.start_eta[4].abs() >= PI / 2.0
-        {
-            return bad("start_eta", &format!("{:?}", self.start_eta), "finite, |roll| and |pitch| below 90°");
-        }
+        let top = |name, ok, value: &dyn std::fmt::Debug| check("", Self::KEYS, name, ok, value);
+        let w = &self.waypoints_en;
+        let finite = w.iter().flatten().all(|v| v.is_finite() && v.abs() <= 1e6);
+        top("waypoints_en", w.len() >= 2 && finite, w)?;
+        top("depth_m", (0.0..=6000.0).contains(&self.depth_m), &self.depth_m)?;
+        top("duration_s", self.duration_s > 0.0 && self.duration_s <= 1e6, &self.duration_s)?;
+        let e = &self.start_eta;
+        top("start_eta", e.iter().all(|v| v.is_finite()) && e[3].abs() < PI / 2.0 && e[4].abs() < PI / 2.0, e)?;
         self.current.validate()?;
-        if !self.noise.sigma_eta.iter().chain(&self.noise.sigma_nu).all(|s| s.is_finite() && *s >= 0.0 && *s <= 100.0) {
-            return bad("noise.sigma_eta/sigma_nu", &"a negative or non-finite value", "0 to 100");
-        }
-        if !(self.energy.eta_prop > 0.0 && self.energy.eta_prop <= 1.0) {
-            return bad("energy.eta_prop", &self.energy.eta_prop, "greater than 0, at most 1");
-        }
-        if !(self.energy.k_s >= 0.0 && self.energy.k_s.is_finite()) {
-            return bad("energy.k_s", &self.energy.k_s, "0 or more");
-        }
-        self.controller.validate()
+        let sigma_ok = |s: &[f64; 6]| s.iter().all(|s| s.is_finite() && (0.0..=100.0).contains(s));
+        let n = &self.noise;
+        check("noise", NoiseSpec::KEYS, "sigma_eta", sigma_ok(&n.sigma_eta), n.sigma_eta)?;
+        check("noise", NoiseSpec::KEYS, "sigma_nu", sigma_ok(&n.sigma_nu), n.sigma_nu)?;
+        let en = &self.energy;
+        check("energy", ENERGY_KEYS, "eta_prop", en.eta_prop > 0.0 && en.eta_prop <= 1.0, en.eta_prop)?;
+        check("energy", ENERGY_KEYS, "k_s", en.k_s >= 0.0 && en.k_s.is_finite(), en.k_s)?;
+        check("energy", ENERGY_KEYS, "x_uu", en.x_uu >= 0.0 && en.x_uu.is_finite(), en.x_uu)?;
+        let speed = self.controller.speed_m_s;
+        check("controller", ControllerSettings::KEYS, "speed_m_s", speed > 0.0 && speed <= 3.0, speed)?;
+        self.mpc.validate()?;
+        self.observer.validate()?;
+        self.estimator.validate()?;
+        Ok(())
     }
 }
 
 impl CurrentSpec {
     fn validate(&self) -> Result<(), ScenarioError> {
+        let c = |name, ok, value: f64| check("current", Self::KEYS, name, ok, value);
         let speed_ok = |v: f64| (0.0..=5.0).contains(&v);
         match *self {
             CurrentSpec::None => Ok(()),
             CurrentSpec::Constant { speed_m_s, direction_deg } => {
-                if !speed_ok(speed_m_s) {
-                    Err(invalid("current.speed_m_s", speed_m_s, "0 to 5 m/s"))
-                } else if !(direction_deg.is_finite() && direction_deg.abs() <= 360.0) {
-                    Err(invalid("current.direction_deg", direction_deg, "-360 to 360 degrees"))
-                } else {
-                    Ok(())
-                }
+                c("speed_m_s", speed_ok(speed_m_s), speed_m_s)?;
+                c("direction_deg", direction_deg.is_finite() && direction_deg.abs() <= 360.0, direction_deg)
             }
             CurrentSpec::Vortex { north_m, east_m, radius_m, v_max_m_s } => {
-                if !speed_ok(v_max_m_s) {
-                    Err(invalid("current.v_max_m_s", v_max_m_s, "0 to 5 m/s"))
-                } else if !(radius_m > 0.0 && radius_m <= 1e6) {
-                    Err(invalid("current.radius_m", radius_m, "greater than 0, at most 1e6 m"))
-                } else if !(north_m.is_finite() && east_m.is_finite()) {
-                    Err(invalid("current.north_m/east_m", f64::NAN, "finite"))
-                } else {
-                    Ok(())
-                }
+                c("v_max_m_s", speed_ok(v_max_m_s), v_max_m_s)?;
+                c("radius_m", radius_m > 0.0 && radius_m <= 1e6, radius_m)?;
+                c("north_m", north_m.is_finite(), north_m)?;
+                c("east_m", east_m.is_finite(), east_m)
             }
         }
     }
-}
-
-impl ControllerOverrides {
-    fn validate(&self) -> Result<(), ScenarioError> {
-        if let Some(v) = self.speed_m_s.filter(|v| !(*v > 0.0 && *v <= 3.0)) {
-            return Err(invalid("controller.speed_m_s", v, "greater than 0, at most 3 m/s"));
-        }
-        if let Some(v) = self.omega0.filter(|v| !(*v > 0.0 && *v <= 100.0)) {
-            return Err(invalid("controller.omega0", v, "greater than 0, at most 100 rad/s"));
-        }
-        if let Some(v) = self.n_p.filter(|v| !(1..=1000).contains(v)) {
-            return Err(invalid("controller.n_p", v as f64, "1 to 1000"));
-        }
-        if let Some(v) = self.n_c.filter(|v| !(1..=50).contains(v)) {
-            return Err(invalid("controller.n_c", v as f64, "1 to 50"));
-        }
-        let columns = 3 * self.n_c.unwrap_or(MpcConfig::default().n_c);
-        if let Some(v) = self.linearise_threads.filter(|v| !(1..=columns).contains(v)) {
-            return Err(invalid("controller.linearise_threads", v as f64, "1 to 3 n_c"));
-        }
-        let pred_substeps = MpcConfig::default().pred_substeps;
-        if let Some(v) = self.linearise_substeps.filter(|v| !(1..=pred_substeps).contains(v)) {
-            return Err(invalid("controller.linearise_substeps", f64::from(v), "1 to 2 (the prediction's sub-steps)"));
-        }
-        self.fteso_exponents.as_ref().map_or(Ok(()), |e| e.exponents().map(|_| ()))
-    }
-}
-
-fn invalid(field: &'static str, value: f64, allowed: &'static str) -> ScenarioError {
-    ScenarioError::Invalid { field, value: value.to_string(), allowed }
 }
 
 #[cfg(test)]
@@ -359,47 +410,72 @@ mod tests {
         let s = Scenario::from_toml(include_str!("../scenarios/example.toml")).unwrap();
         assert_eq!(s.current, CurrentSpec::Constant { speed_m_s: 1.0, direction_deg: 90.0 });
         assert_eq!(s.noise.seed, 7);
-        assert_eq!(s.controller.omega0, Some(1.5));
+        assert_eq!(s.observer.beta, [4.5, 6.75, 3.375]);
         assert_eq!(s.controller.velocity, Some(VelocitySource::Measured));
+        assert_eq!(s.mpc.linearise_substeps, 1);
     }
 
     #[test]
     fn wrong_keys_and_values_are_named() {
-        let unknown = Scenario::from_toml("depht_m = 40\n").unwrap_err().to_string();
-        assert!(unknown.contains("depht_m"), "{unknown}");
-        let range = Scenario::from_toml("duration_s = -1\n").unwrap_err().to_string();
-        assert!(range.contains("duration_s"), "{range}");
-        let current = Scenario::from_toml("[current]\nkind = \"constant\"\nspeed_m_s = 9\ndirection_deg = 0\n")
-            .unwrap_err()
-            .to_string();
+        let err = |text: &str| Scenario::from_toml(text).unwrap_err().to_string();
+        let unknown = err("depht_m = 40\n");
+        assert!(unknown.contains("depht_m") && unknown.contains("line 1"), "{unknown}");
+        let range = err("duration_s = -1\n");
+        assert_eq!(range, "duration_s = -1.0: must be greater than 0, at most 1e6 s");
+        let current = err("[current]\nkind = \"constant\"\nspeed_m_s = 9\ndirection_deg = 0\n");
         assert!(current.contains("current.speed_m_s"), "{current}");
-        let kind = Scenario::from_toml("[current]\nkind = \"tidal\"\n").unwrap_err().to_string();
+        let kind = err("[current]\nkind = \"tidal\"\n");
         assert!(kind.contains("tidal"), "{kind}");
-        let velocity = Scenario::from_toml("[controller]\nvelocity = \"doppler\"\n").unwrap_err().to_string();
+        let velocity = err("[controller]\nvelocity = \"doppler\"\n");
         assert!(velocity.contains("doppler") && velocity.contains("through-water"), "{velocity}");
         for bad in ["0", "3"] {
-            let e =
-                Scenario::from_toml(&format!("[controller]\nlinearise_substeps = {bad}\n")).unwrap_err().to_string();
-            assert!(e.contains("controller.linearise_substeps"), "{e}");
+            let e = err(&format!("[mpc]\nlinearise_substeps = {bad}\n"));
+            assert_eq!(e, format!("mpc.linearise_substeps = {bad}: must be 1 to pred_substeps"));
         }
-        for bad in ["0.5", "1.0", "\"table3\""] {
-            let e = Scenario::from_toml(&format!("[controller]\nfteso_exponents = {bad}\n")).unwrap_err().to_string();
-            assert!(e.contains("controller.fteso_exponents") && e.contains("table2"), "{e}");
+        assert_eq!(err("[mpc]\nn_c = 0\n"), "mpc.n_c = 0: must be 1 to 50");
+        assert_eq!(err("[mpc.soft]\nroll_max = -1\n"), "mpc.soft.roll_max = -1.0: must be finite and > 0");
+        assert_eq!(err("[estimator]\nd_noise = 0\n"), "estimator.d_noise = 0.0: must be finite and > 0");
+        for bad in ["{ homogeneous = { alpha = 0.5 } }", "{ homogeneous = { alpha = 1.0 } }"] {
+            let e = err(&format!("[observer]\nexponents = {bad}\n"));
+            assert!(e.starts_with("observer.exponents = ") && e.ends_with("alpha in (2/3, 1)"), "{e}");
+        }
+        let named = err("[observer]\nexponents = \"table2\"\n");
+        assert!(named.contains("table2") && named.contains("paper-table"), "{named}");
+        let preset = err("[mpc]\npreset = \"fast\"\n");
+        assert_eq!(preset, "scenario file: mpc.preset = \"fast\": must be one of default, paper (line 1)");
+    }
+
+    #[test]
+    fn the_old_controller_overrides_are_refused_by_name() {
+        for key in ["omega0", "n_p", "n_c", "linearise_threads", "linearise_substeps", "fteso_exponents"] {
+            let e = Scenario::from_toml(&format!("[controller]\n{key} = 1\n")).unwrap_err().to_string();
+            assert!(e.contains(&format!("unknown field `{key}`")), "{e}");
         }
     }
 
     #[test]
-    fn fteso_exponents_take_an_alpha_or_table2() {
-        let exponents = |v: &str| {
-            Scenario::from_toml(&format!("[controller]\nfteso_exponents = {v}\n"))
-                .unwrap()
-                .controller
-                .fteso_exponents
-                .unwrap()
-                .exponents()
-                .unwrap()
-        };
-        assert_eq!(exponents("0.9"), Exponents::Homogeneous { alpha: 0.9 });
-        assert_eq!(exponents("\"table2\""), Exponents::PaperTable);
+    fn a_preset_starts_the_mpc_and_keys_override_it() {
+        let s = Scenario::from_toml("[mpc]\npreset = \"paper\"\n").unwrap();
+        assert_eq!(s.mpc, MpcConfig::paper());
+        let s = Scenario::from_toml("[mpc]\npreset = \"paper\"\nn_p = 80\n[mpc.limits]\nthrust_max = 20.0\n").unwrap();
+        let want = MpcConfig { n_p: 80, ..MpcConfig::paper() };
+        assert_eq!((s.mpc.n_p, s.mpc.limits.thrust_max, s.mpc.limits.fin_max), (80, 20.0, want.limits.fin_max));
+        assert_eq!(s.mpc.mode, MpcConfig::paper().mode);
+        let s = Scenario::from_toml("[mpc]\npreset = \"paper\"\nmode = \"real-time-iteration\"\n").unwrap();
+        assert_eq!(s.mpc.mode, eddy_mpc::SqpMode::RealTimeIteration);
+        assert_eq!(Scenario::from_toml("[mpc]\npreset = \"default\"\n").unwrap().mpc, MpcConfig::default());
+        assert_eq!(Scenario::from_toml("").unwrap(), Scenario::default());
+    }
+
+    #[test]
+    fn options_are_written_as_zero() {
+        let s = Scenario::from_toml("[observer]\nd_hat_lowpass_tau = 0\n[mpc]\ntime_budget = 0.03\n").unwrap();
+        assert_eq!(s.observer.d_hat_lowpass_tau, None);
+        assert_eq!(s.mpc.time_budget, Some(std::time::Duration::from_millis(30)));
+        assert_eq!(Scenario::from_toml("[mpc]\ntime_budget = 0\n").unwrap().mpc.time_budget, None);
+        let e = Scenario::from_toml("[mpc]\ntime_budget = -1\n").unwrap_err().to_string();
+        assert!(e.contains("time_budget = -1"), "{e}");
+        let s = Scenario::from_toml("[mpc]\nthrust_rate_max = inf\n").unwrap();
+        assert_eq!(s.mpc.thrust_rate_max, f64::INFINITY);
     }
 }

@@ -11,7 +11,7 @@ use crate::controller::ControllerKind;
 
 /// Where the velocity ν of the MPC's state x̂ comes from (a scenario's `[controller]`
 /// `velocity = "measured" | "observer" | "through-water"`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VelocitySource {
     /// The measured ν of the Measurement sample (the default with an observer). The observers' ν̂ lags by seconds
