@@ -326,7 +326,7 @@ mod seconds_zero_is_none {
         }
         match Duration::try_from_secs_f64(v) {
             Ok(budget) => Ok(Some(budget)),
-            Err(_) => Err(D::Error::custom(format!("time_budget = {v}: must be 0 (none) or a finite number of s > 0"))),
+            Err(_) => Err(D::Error::custom("must be 0 (none) or a finite number of s > 0")),
         }
     }
 }

@@ -85,11 +85,12 @@ impl Scenario {
 }
 
 /// `[mpc]`: the preset named by `preset` (default `"default"`), its fields overridden by the
-/// table's other keys; the `weights`, `soft` and `limits` sub-tables override key by key.
+/// table's other keys; the `weights`, `soft` and `limits` sub-tables override key by key. An
+/// error names the dotted key (`mpc.limits.thrust_max`) and its value.
 fn mpc_from_preset<'de, D: Deserializer<'de>>(d: D) -> Result<MpcConfig, D::Error> {
     use serde::de::Error;
-    let mut table = toml::Table::deserialize(d)?;
-    let preset = match table.remove("preset") {
+    let mut given = toml::Table::deserialize(d)?;
+    let preset = match given.remove("preset") {
         None => "default".to_owned(),
         Some(toml::Value::String(name)) => name,
         Some(other) => return Err(D::Error::custom(format!("mpc.preset = {other}: must be a string"))),
@@ -97,19 +98,74 @@ fn mpc_from_preset<'de, D: Deserializer<'de>>(d: D) -> Result<MpcConfig, D::Erro
     let base = MpcConfig::preset(&preset).ok_or_else(|| {
         D::Error::custom(format!("mpc.preset = \"{preset}\": must be one of {}", MpcConfig::PRESETS.join(", ")))
     })?;
-    let toml::Value::Table(mut merged) = toml::Value::try_from(&base).map_err(D::Error::custom)? else {
-        unreachable!("a struct serializes to a table")
-    };
-    for (key, value) in table {
-        let sub = MpcConfig::SUBTABLES.iter().any(|(name, _)| *name == key);
-        match (merged.get_mut(&key), value) {
-            (Some(toml::Value::Table(base)), toml::Value::Table(given)) if sub => base.extend(given),
-            (_, value) => {
-                merged.insert(key, value);
+    let base = toml::Table::try_from(&base).map_err(D::Error::custom)?;
+    MpcConfig::deserialize(merged(&base, &given)).map_err(|e| {
+        D::Error::custom(blame(&base, &given).unwrap_or_else(|| format!("[mpc]: {}", e.message().trim_end())))
+    })
+}
+
+/// `base` with the keys of `given`; a sub-table of `[mpc]` is merged key by key.
+fn merged(base: &toml::Table, given: &toml::Table) -> toml::Value {
+    let mut merged = base.clone();
+    for (key, value) in given {
+        let sub = MpcConfig::SUBTABLES.iter().any(|(name, _)| name == key);
+        match (merged.get_mut(key), value) {
+            (Some(toml::Value::Table(base)), toml::Value::Table(given)) if sub => {
+                base.extend(given.iter().map(|(k, v)| (k.clone(), v.clone())))
+            }
+            _ => {
+                merged.insert(key.clone(), value.clone());
             }
         }
     }
-    MpcConfig::deserialize(toml::Value::Table(merged)).map_err(|e| D::Error::custom(format!("[mpc]: {}", e.message())))
+    toml::Value::Table(merged)
+}
+
+/// The first key of `given` that `MpcConfig` refuses, alone on `base`: `mpc.key = value: why`.
+fn blame(base: &toml::Table, given: &toml::Table) -> Option<String> {
+    let mut one_by_one = Vec::new();
+    for (key, value) in given {
+        match value {
+            toml::Value::Table(t) if MpcConfig::SUBTABLES.iter().any(|(name, _)| name == key) => {
+                for (k, v) in t {
+                    let one = toml::Table::from_iter([(k.clone(), v.clone())]);
+                    one_by_one.push((format!("{key}.{k}"), v, toml::Table::from_iter([(key.clone(), one.into())])));
+                }
+            }
+            _ => one_by_one.push((key.clone(), value, toml::Table::from_iter([(key.clone(), value.clone())]))),
+        }
+    }
+    one_by_one.into_iter().find_map(|(dotted, value, one)| {
+        let e = MpcConfig::deserialize(merged(base, &one)).err()?;
+        Some(format!("mpc.{dotted} = {value}: {}", e.message().trim_end()))
+    })
+}
+
+/// A TOML parse error of `text` with the dotted key and the line it is on: serde's messages
+/// (`unknown variant`, `invalid type`) do not name the key.
+fn parse_error(text: &str, e: &toml::de::Error) -> ScenarioError {
+    let message = e.message().trim_end();
+    let Some(span) = e.span() else { return ScenarioError::Parse(message.to_owned()) };
+    let before = &text[..span.start.min(text.len())];
+    let line_no = before.lines().count().max(1);
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("").trim();
+    let table = before[..line_start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_start_matches('[').split(']').next().unwrap_or("").trim());
+    let key = match line.split_once('=') {
+        Some((key, value)) if !line.starts_with('[') && !message.starts_with("mpc.") => {
+            let key = key.trim();
+            let dotted = table.map_or(key.to_owned(), |t| format!("{t}.{key}"));
+            let value = value.split(" #").next().unwrap_or(value).trim();
+            format!("{dotted} = {value}: ")
+        }
+        _ => String::new(),
+    };
+    ScenarioError::Parse(format!("{key}{message} (line {line_no})"))
 }
 
 /// The ocean current of a scenario.
@@ -292,11 +348,7 @@ impl Scenario {
     /// Parses and validates a scenario from TOML text. A parse error names the key and its
     /// line.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
-        let s: Self = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|span| text[..span.start].lines().count().max(1));
-            let at = line.map_or(String::new(), |l| format!(" (line {l})"));
-            ScenarioError::Parse(format!("{}{at}", e.message().trim_end()))
-        })?;
+        let s: Self = toml::from_str(text).map_err(|e| parse_error(text, &e))?;
         s.validate()?;
         Ok(s)
     }
