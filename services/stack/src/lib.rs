@@ -5,6 +5,7 @@ pub mod controller;
 pub mod metrics;
 pub mod runner;
 pub mod scenario;
+pub mod settings;
 pub mod stage;
 pub mod steady;
 pub mod swap;

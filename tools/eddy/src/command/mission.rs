@@ -22,7 +22,8 @@ use crate::report::{self, MissionLog};
 ///
 /// Scenarios: current30, current120 (2 m/s toward 30° / 120°), vortex (Eq. 20), or a TOML
 /// file (see the README) that sets waypoints, depth, start pose, current, duration, sensor
-/// noise and controller overrides.
+/// noise and the controller's settings ([mpc], [observer], [estimator]: `eddy config show`
+/// prints them all).
 ///
 /// Writes into --out:
 ///   timeseries.csv   one row per control period: the `eddy maneuver` columns, then

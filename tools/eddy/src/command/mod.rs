@@ -2,6 +2,7 @@
 //! and its `run` function.
 
 pub mod compare;
+pub mod config;
 pub mod down;
 pub mod latency;
 pub mod maneuver;
