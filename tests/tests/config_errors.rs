@@ -131,6 +131,61 @@ fn up_a_scenario_file_with_an_unknown_key_is_named() {
     assert_refused(&run, &["up", "--run", "RUN", "--out", "OUT", "--scenario", scenario], "depht_m");
 }
 
+/// `eddy <verb> … --scenario <a file of text>` is refused, naming `named`.
+fn assert_scenario_refused(verb: &[&str], text: &str, named: &str) {
+    let run = Run::new();
+    let scenario = run.launch_file("bad-scenario.toml", text);
+    let mut args = verb.to_vec();
+    args.extend(["--scenario", scenario.to_str().expect("UTF-8 path")]);
+    assert_refused(&run, &args, named);
+}
+
+const UP: &[&str] = &["up", "--run", "RUN", "--out", "OUT"];
+const MISSION: &[&str] = &["mission", "--out", "OUT"];
+
+#[test]
+fn up_an_mpc_setting_out_of_range_is_named_with_its_range() {
+    assert_scenario_refused(UP, "[mpc]\nn_c = 0\n", "mpc.n_c = 0: must be 1 to 50");
+}
+
+#[test]
+fn up_an_unknown_key_of_a_settings_sub_table_is_named() {
+    assert_scenario_refused(UP, "[mpc.limits]\nthrust_maxx = 20\n", "mpc.limits.thrust_maxx");
+}
+
+#[test]
+fn mission_an_old_controller_override_is_refused_by_name() {
+    assert_scenario_refused(MISSION, "[controller]\nomega0 = 1.5\n", "unknown field `omega0`");
+}
+
+#[test]
+fn mission_an_unknown_observer_variant_is_named() {
+    assert_scenario_refused(MISSION, "[observer]\nexponents = \"table2\"\n", "observer.exponents = \"table2\"");
+}
+
+#[test]
+fn mission_an_unknown_preset_is_named() {
+    assert_scenario_refused(
+        MISSION,
+        "[mpc]\npreset = \"fast\"\n",
+        "mpc.preset = \"fast\": must be one of default, paper",
+    );
+}
+
+#[test]
+fn config_show_an_estimator_setting_out_of_range_is_named() {
+    assert_scenario_refused(
+        &["config", "show"],
+        "[estimator]\nd_noise = 0\n",
+        "estimator.d_noise = 0.0: must be finite and > 0",
+    );
+}
+
+#[test]
+fn node_a_scenario_setting_out_of_range_is_named() {
+    assert_scenario_refused(&["node", "mpc", "--run", "RUN"], "[observer]\nsubsteps = 0\n", "observer.substeps = 0");
+}
+
 // `eddy up` flags.
 
 #[test]

@@ -44,6 +44,8 @@ fn the_cli_verbs_list_their_exit_codes() {
         &["mission"],
         &["maneuver"],
         &["compare"],
+        &["config"],
+        &["config", "show"],
     ] {
         assert_codes(verb, &["0", "1", "2", "3", "4", "5"]);
     }
