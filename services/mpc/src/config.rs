@@ -352,11 +352,7 @@ impl MpcConfig {
         Key::new("disturbance_frame", "\"body\" | \"earth\"", "one of those"),
         Key::new("q_eta", "Q_η on [e_along, e_cross, e_z, e_φ, e_θ, e_ψ]", "finite and >= 0"),
         Key::new("thrust_rate_max", "N/s, inf = none", "> 0"),
-        Key::new(
-            "mode",
-            "\"real-time-iteration\" | { full = { max_iter, tol } }",
-            "max_iter >= 1, tol finite and > 0",
-        ),
+        Key::new("mode", "\"real-time-iteration\" | { full = { max_iter, tol } }", "max_iter >= 1, tol finite and > 0"),
         Key::new("time_budget", "s per cycle, 0 = none", "0 or > 0"),
     ];
 

@@ -180,11 +180,7 @@ impl ObserverConfig {
     /// The keys of `[observer]`, in order (see [`eddy_model::settings`]).
     pub const KEYS: &'static [Key] = &[
         Key::new("beta", "gains β1, β2, β3 of Eq. (9)", "positive, β1 β2 > β3 (Hurwitz)"),
-        Key::new(
-            "exponents",
-            "FTESO: \"paper-table\" | { homogeneous = { alpha } }",
-            "alpha in (2/3, 1)",
-        ),
+        Key::new("exponents", "FTESO: \"paper-table\" | { homogeneous = { alpha } }", "alpha in (2/3, 1)"),
         Key::new("model_velocity", "\"measured\" | \"estimated\"", "one of those"),
         Key::new("delta", "Han's linear zone, m or rad", "[0, 10]"),
         Key::new("substeps", "Euler sub-steps per sample", "1 to 1000"),

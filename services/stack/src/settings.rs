@@ -140,7 +140,9 @@ mod tests {
             let values = table_of(&s);
             for (path, keys) in TABLES {
                 let table = lookup(&values, path).unwrap();
-                let sub = |k: &str| TABLES.iter().any(|(p, _)| *p == if path.is_empty() { k.to_owned() } else { format!("{path}.{k}") });
+                let sub = |k: &str| {
+                    TABLES.iter().any(|(p, _)| *p == if path.is_empty() { k.to_owned() } else { format!("{path}.{k}") })
+                };
                 let shown: Vec<_> = table.keys().filter(|k| !sub(k)).cloned().collect();
                 for k in &shown {
                     assert!(keys.iter().any(|key| key.name == k), "{path}.{k} has no entry in its KEYS table");
@@ -159,7 +161,8 @@ mod tests {
         let text = to_toml(&effective(&Scenario::builtin("vortex").unwrap(), ControllerKind::FtesoMpc), &[]);
         let line = text.lines().find(|l| l.starts_with("duration_s = 4000.0")).unwrap();
         assert!(line.contains("default 2500.0"), "{line}");
-        for table in ["[current]", "[noise]", "[energy]", "[controller]", "[mpc.weights]", "[observer]", "[estimator]"] {
+        for table in ["[current]", "[noise]", "[energy]", "[controller]", "[mpc.weights]", "[observer]", "[estimator]"]
+        {
             assert!(text.contains(table), "{table}: {text}");
         }
     }
