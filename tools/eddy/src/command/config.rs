@@ -27,8 +27,8 @@ enum Action {
 /// it changes, and refuses an unknown key. `[mpc] preset = "paper"` starts the MPC from the
 /// paper's layout. TOML has no null: 0 is "none" for d_hat_lowpass_tau, time_budget and
 /// thrust_lag_s; inf is "no limit" for thrust_rate_max. The output parses back into the same
-/// settings: `eddy config show > s.toml; eddy mission --scenario s.toml` flies the same
-/// mission.
+/// settings: `eddy config show --scenario S --controller C > s.toml`, then
+/// `eddy mission --scenario s.toml --controller C` flies the same mission, to the bit.
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::HELP)]
 struct ShowArgs {
