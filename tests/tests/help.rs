@@ -53,6 +53,8 @@ fn the_cli_verbs_list_their_exit_codes() {
         &["sweep", "list"],
         &["sweep", "run"],
         &["sweep", "merge"],
+        &["config"],
+        &["config", "show"],
     ] {
         assert_codes(verb, &ALL);
     }

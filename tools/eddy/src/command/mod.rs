@@ -3,6 +3,7 @@
 
 pub mod clean;
 pub mod compare;
+pub mod config;
 pub mod down;
 pub mod latency;
 pub mod maneuver;

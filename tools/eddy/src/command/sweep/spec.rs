@@ -398,12 +398,12 @@ mod tests {
     #[test]
     fn seeds_dotted_keys_and_float_ranges() {
         let s = parse(&format!(
-            "{BASE}[axes]\nseed = {{ from = 1, to = 3 }}\n\"controller.omega0\" = [1.0, 2.0]\ndepth_m = {{ from = 10.0, to = 10.3, step = 0.1 }}\n"
+            "{BASE}[axes]\nseed = {{ from = 1, to = 3 }}\n\"mpc.n_p\" = [40, 60]\ndepth_m = {{ from = 10.0, to = 10.3, step = 0.1 }}\n"
         ))
         .unwrap();
         assert_eq!(s.runs.len(), 3 * 2 * 4 * 2);
         assert_eq!(s.runs[0].scenario.noise.seed, 1);
-        assert_eq!(s.runs[0].scenario.controller.omega0, Some(1.0));
+        assert_eq!(s.runs[0].scenario.mpc.n_p, 40);
         let depths: Vec<f64> = s.runs.iter().take(8).step_by(2).map(|r| r.scenario.depth_m).collect();
         assert_eq!(depths, [10.0, 10.1, 10.2, 10.3]);
     }
