@@ -30,7 +30,7 @@ use crate::report::{MetricsFile, MissionLog};
 ///                 and yaw rate)   the three controllers overlaid
 /// With --results FILE it also replaces the section of FILE between the lines
 /// `<!-- compare:begin -->` and `<!-- compare:end -->` (docs/results.md) with summary.md,
-/// headed by the commit eddy was built from and the command.
+/// headed by the git revision eddy was built from and the command.
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct CompareArgs {

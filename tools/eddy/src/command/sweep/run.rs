@@ -1,5 +1,5 @@
 //! `eddy sweep run`: a sweep's runs (or one shard of them) on this machine, in parallel,
-//! resumable; each run's results are committed with one rename, so an interruption leaves
+//! resumable; each run's results are put in place with one rename, so an interruption leaves
 //! only complete runs behind.
 
 use std::collections::VecDeque;
@@ -283,7 +283,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
 
     let to_fly = pending.len();
     let queue = Mutex::new(pending);
-    // Held while a run is committed, so that an interruption never cuts a commit short.
+    // Held while a run's folder is put in place, so that an interruption never cuts that short.
     let commit_lock = Mutex::new(());
     let (tx, rx) = mpsc::channel::<(String, Result<(), String>, f64)>();
     let (mut ran, mut failed) = (0usize, 0usize);
@@ -333,7 +333,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             }
             if interrupted.load(Ordering::SeqCst) {
                 let _guard = commit_lock.lock().expect("commit lock");
-                // Runs in flight leave nothing behind: their folders are created at commit.
+                // Runs in flight leave nothing behind: their folders appear only once complete.
                 for run in mine {
                     let _ = std::fs::remove_dir_all(runs_dir.join(format!(".{}.tmp", run.name)));
                 }
