@@ -157,6 +157,16 @@ fn stack(top: &Vector3<f64>, bottom: &Vector3<f64>) -> Vector6<f64> {
     Vector6::new(top[0], top[1], top[2], bottom[0], bottom[1], bottom[2])
 }
 
+/// An angle wrapped into (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    if w == -std::f64::consts::PI {
+        std::f64::consts::PI
+    } else {
+        w
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,7 +5,7 @@
 //! the attitude errors wrapped to (−π, π] and ν_r the velocity through the water the prediction
 //! assumes.
 
-use eddy_model::kinematics::{rotation, Attitude};
+use eddy_model::kinematics::{rotation, wrap_angle, Attitude};
 use eddy_model::State;
 use nalgebra::Vector3;
 
@@ -27,15 +27,6 @@ pub(crate) const SOFT_COMPONENT: [usize; 4] = [1, 3, 4, 5];
 pub(crate) struct Weights {
     pub(crate) tracking: [f64; N_ERR],
     pub(crate) effort: [f64; 3],
-}
-
-pub(crate) fn wrap_angle(a: f64) -> f64 {
-    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    if w == -std::f64::consts::PI {
-        std::f64::consts::PI
-    } else {
-        w
-    }
 }
 
 /// What a trajectory's errors are measured from, besides the reference.

@@ -2,10 +2,11 @@
 //! linearisation of its tracking errors with respect to the moves (analytic sensitivities or
 //! finite differences).
 
+use eddy_model::kinematics::wrap_angle;
 use eddy_model::{Actuators, State};
 
 use crate::config::{Jacobian, MpcConfig, SoftLimits};
-use crate::cost::{merit, tracking_error_jacobian, tracking_errors, wrap_angle, Origin, Weights, ANGLES, N_ERR};
+use crate::cost::{merit, tracking_error_jacobian, tracking_errors, Origin, Weights, ANGLES, N_ERR};
 use crate::plan::Moves;
 use crate::prediction::{Predictor, Sensitivities, Trajectory};
 use crate::{MpcInput, RefPoint};

@@ -7,6 +7,7 @@
 //! own, so every standard deviation is pooled within legs: each sample's deviation is taken
 //! from the mean of its own leg. See `docs/results.md` for the figures.
 
+use eddy_model::kinematics::wrap_angle;
 use serde::{Deserialize, Serialize};
 
 /// Mission time left out at the start: the dive and the current estimate's convergence (s).
@@ -112,7 +113,7 @@ impl Steadiness {
             return;
         }
         let leg = self.leg.get_or_insert(Leg { psi0: s.psi, ..Leg::default() });
-        let values = [wrap(s.psi - leg.psi0), s.theta, s.delta_s, s.delta_r, s.thrust];
+        let values = [wrap_angle(s.psi - leg.psi0), s.theta, s.delta_s, s.delta_r, s.thrust];
         for (spread, x) in leg.spreads.iter_mut().zip(values) {
             spread.push(x);
         }
@@ -170,12 +171,6 @@ impl Steadiness {
             thrust_sd_n: sd(4),
         })
     }
-}
-
-/// An angle difference wrapped into (−π, π].
-fn wrap(a: f64) -> f64 {
-    let two_pi = 2.0 * std::f64::consts::PI;
-    a - two_pi * ((a + std::f64::consts::PI) / two_pi).floor()
 }
 
 #[cfg(test)]
