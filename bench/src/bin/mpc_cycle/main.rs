@@ -81,13 +81,9 @@ struct ModeStats {
     p50_ms: f64,
     p99_ms: f64,
     max_ms: f64,
-    /// Mean time per phase (ms).
-    simulate_ms: f64,
-    linearise_ms: f64,
-    condense_ms: f64,
-    qp_ms: f64,
-    #[serde(default)]
-    other_ms: f64,
+    /// Mean time per phase.
+    #[serde(flatten)]
+    phases: Phases,
     /// Heap allocations of the mission's steps after the first (plant, observer and MPC), in
     /// all and in the step with the most.
     #[serde(default)]
@@ -112,12 +108,8 @@ struct ModeStats {
 struct CycleTime {
     sim_time_s: f64,
     total_ms: f64,
-    simulate_ms: f64,
-    linearise_ms: f64,
-    condense_ms: f64,
-    qp_ms: f64,
-    #[serde(default)]
-    other_ms: f64,
+    #[serde(flatten)]
+    phases: Phases,
     sqp_iterations: u32,
     #[serde(default)]
     substeps: u32,
@@ -127,6 +119,29 @@ struct CycleTime {
     linearisations: u32,
     #[serde(default)]
     qp_solves: u32,
+}
+
+/// Time of a cycle's phases (ms): simulate, linearise, condense, QP, other.
+#[derive(Serialize, Deserialize)]
+struct Phases {
+    simulate_ms: f64,
+    linearise_ms: f64,
+    condense_ms: f64,
+    qp_ms: f64,
+    #[serde(default)]
+    other_ms: f64,
+}
+
+impl Phases {
+    fn of(t: &eddy_mpc::PhaseTimes) -> Self {
+        Self {
+            simulate_ms: ms(t.simulate),
+            linearise_ms: ms(t.linearise),
+            condense_ms: ms(t.condense),
+            qp_ms: ms(t.qp),
+            other_ms: ms(t.other),
+        }
+    }
 }
 
 /// How many of the slowest cycles the report lists.
@@ -177,11 +192,7 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
         cycles.push(CycleTime {
             sim_time_s: record.row.t,
             total_ms: ms(t.total()),
-            simulate_ms: ms(t.simulate),
-            linearise_ms: ms(t.linearise),
-            condense_ms: ms(t.condense),
-            qp_ms: ms(t.qp),
-            other_ms: ms(t.other),
+            phases: Phases::of(t),
             sqp_iterations: record.row.sqp_iterations,
             substeps: w.substeps,
             simulations: w.simulations,
@@ -194,9 +205,14 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
     let extra_work = cycles.iter().filter(|c| c.simulations > 1 || c.qp_solves > 1).count();
     let n = cycles.len().max(1) as f64;
     let mean_of = |f: fn(&CycleTime) -> f64| cycles.iter().map(f).sum::<f64>() / n;
-    let (mean_ms, simulate_ms, linearise_ms) =
-        (mean_of(|c| c.total_ms), mean_of(|c| c.simulate_ms), mean_of(|c| c.linearise_ms));
-    let (condense_ms, qp_ms, other_ms) = (mean_of(|c| c.condense_ms), mean_of(|c| c.qp_ms), mean_of(|c| c.other_ms));
+    let phases = Phases {
+        simulate_ms: mean_of(|c| c.phases.simulate_ms),
+        linearise_ms: mean_of(|c| c.phases.linearise_ms),
+        condense_ms: mean_of(|c| c.phases.condense_ms),
+        qp_ms: mean_of(|c| c.phases.qp_ms),
+        other_ms: mean_of(|c| c.phases.other_ms),
+    };
+    let mean_ms = mean_of(|c| c.total_ms);
     // Slowest first: the percentiles read off this order, the report lists its head.
     cycles.sort_by(|a, b| b.total_ms.total_cmp(&a.total_ms));
     let last = cycles.len().saturating_sub(1);
@@ -211,11 +227,7 @@ fn fly(args: &Args, v: &Variant) -> anyhow::Result<ModeStats> {
         p50_ms: at(0.5),
         p99_ms: at(0.99),
         max_ms: at(1.0),
-        simulate_ms,
-        linearise_ms,
-        condense_ms,
-        qp_ms,
-        other_ms,
+        phases,
         allocations_after_first: allocations,
         allocations_max_per_step: allocations_max,
         most_work,
@@ -285,7 +297,7 @@ fn print_table(args: &Args, runs: &[ModeStats]) {
         println!(
             "{:<24} {:>11} {:>7} {:>7} {:>7} {:>8.3} {:>8.3} {:>8.3} {:>8.3}   {:>8.3} {:>9.3} {:>8.3} {:>7.3} {:>7.3}  {:>8} {:>6.2} {:>7}",
             r.mode, r.jacobian, r.linearise_threads, r.linearise_substeps, r.cycles, r.mean_ms, r.p50_ms, r.p99_ms,
-            r.max_ms, r.simulate_ms, r.linearise_ms, r.condense_ms, r.qp_ms, r.other_ms, r.mpc_failures, r.rmse_m,
+            r.max_ms, r.phases.simulate_ms, r.phases.linearise_ms, r.phases.condense_ms, r.phases.qp_ms, r.phases.other_ms, r.mpc_failures, r.rmse_m,
             r.allocations_after_first
         );
     }
@@ -322,11 +334,11 @@ fn print_table(args: &Args, runs: &[ModeStats]) {
                 "  t {:>8.2}  {:>7.3} = {:>6.3} + {:>6.3} + {:>6.3} + {:>6.3} + {:>6.3}  it {}  sub {}  sim {}  lin {}  qp {}",
                 w.sim_time_s,
                 w.total_ms,
-                w.simulate_ms,
-                w.linearise_ms,
-                w.condense_ms,
-                w.qp_ms,
-                w.other_ms,
+                w.phases.simulate_ms,
+                w.phases.linearise_ms,
+                w.phases.condense_ms,
+                w.phases.qp_ms,
+                w.phases.other_ms,
                 w.sqp_iterations,
                 w.substeps,
                 w.simulations,
