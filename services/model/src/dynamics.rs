@@ -179,8 +179,8 @@ fn sum_of_products(k: [f64; 7], terms: &[(f64, f64); 7]) -> f64 {
     k.iter().zip(terms).skip(1).fold(first, |sum, (k, (a, b))| sum + k * a * b)
 }
 
-/// ν_c = [R(Θ)ᵀ V_c; 0, 0, 0].
-fn body_current(att: &Attitude, v_c: &Vector3<f64>) -> Vector6<f64> {
+/// ν_c = [R(Θ)ᵀ V_c; 0, 0, 0]: the earth-frame current `v_c` in the body frame of attitude `att`.
+pub fn body_current(att: &Attitude, v_c: &Vector3<f64>) -> Vector6<f64> {
     let lin = att.rotation().transpose() * v_c;
     Vector6::new(lin[0], lin[1], lin[2], 0.0, 0.0, 0.0)
 }

@@ -252,9 +252,9 @@ pub const ENERGY_KEYS: &[Key] = &[
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerSettings {
-    /// The ν of the MPC's state: `"measured"` (the ground velocity, default with an observer),
-    /// `"through-water"` (ν_r, no current: default without one) or `"observer"` (ν̂). Unset
-    /// (`None`): the controller's default.
+    /// The ν of the MPC's state: `"water-track"` (ν_r plus the estimated current: default with
+    /// an observer), `"measured"` (the ground velocity), `"through-water"` (ν_r, no current:
+    /// default without one) or `"observer"` (ν̂). Unset (`None`): the controller's default.
     pub velocity: Option<VelocitySource>,
     /// Nominal speed U of the guidance through the water (m/s).
     pub speed_m_s: f64,
@@ -271,8 +271,8 @@ impl ControllerSettings {
     pub const KEYS: &'static [Key] = &[
         Key::new(
             "velocity",
-            "\"measured\" | \"through-water\" | \"observer\"",
-            "one of those; unset: measured with an observer, through-water for mpc",
+            "\"water-track\" | \"measured\" | \"through-water\" | \"observer\"",
+            "one of those; unset: water-track with an observer, through-water for mpc",
         ),
         Key::new("speed_m_s", "m/s, the guidance's speed", "greater than 0, at most 3 m/s"),
     ];
@@ -515,7 +515,7 @@ mod tests {
         assert_eq!(s.current, CurrentSpec::Constant { speed_m_s: 1.0, direction_deg: 90.0 });
         assert_eq!(s.noise.seed, 7);
         assert_eq!(s.observer.beta, [4.5, 6.75, 3.375]);
-        assert_eq!(s.controller.velocity, Some(VelocitySource::Measured));
+        assert_eq!(s.controller.velocity, Some(VelocitySource::WaterTrack));
         assert_eq!(s.mpc.linearise_substeps, 1);
     }
 

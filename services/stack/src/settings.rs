@@ -174,6 +174,6 @@ mod tests {
     fn the_velocity_is_shown_resolved() {
         let s = Scenario::builtin("current30").unwrap();
         assert_eq!(effective(&s, ControllerKind::Mpc).controller.velocity, Some(VelocitySource::ThroughWater));
-        assert_eq!(effective(&s, ControllerKind::LesoMpc).controller.velocity, Some(VelocitySource::Measured));
+        assert_eq!(effective(&s, ControllerKind::LesoMpc).controller.velocity, Some(VelocitySource::WaterTrack));
     }
 }

@@ -1,7 +1,8 @@
 //! The controller stage: Measurement + Estimate → Command (guidance and the adaptive MPC).
 
 use eddy_guidance::{Guidance, PathPosition};
-use eddy_model::kinematics::nu_from_eta_dot;
+use eddy_model::dynamics::body_current;
+use eddy_model::kinematics::{nu_from_eta_dot, Attitude};
 use eddy_model::{Actuators, State};
 use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
 use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
@@ -10,11 +11,17 @@ use nalgebra::{Vector2, Vector3, Vector6};
 use crate::controller::ControllerKind;
 
 /// Where the velocity ν of the MPC's state x̂ comes from (a scenario's `[controller]`
-/// `velocity = "measured" | "observer" | "through-water"`).
+/// `velocity = "water-track" | "measured" | "observer" | "through-water"`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VelocitySource {
-    /// The measured ν of the Measurement sample (the default with an observer). The observers'
+    /// The measured velocity through the water ν_r (a DVL's water track) plus the estimated
+    /// current: ν = ν_r + [R(Θ)ᵀ V̂_c; 0] (the default with an observer). The prediction's
+    /// hydrodynamics, which act on ν_r, start from the measured ν_r whatever V̂_c's error; only
+    /// the predicted drift carries it (`docs/departures.md`, 4.1).
+    WaterTrack,
+    /// The measured ground velocity ν of the Measurement sample. The MPC's ν_r = ν − Rᵀ V̂_c
+    /// then carries V̂_c's error, which after each turn rings in the heading. The observers'
     /// ν̂ lags by seconds when d changes fast, as it does in a current within seconds of the
     /// start at rest: ν̂ is then off by metres per second (`docs/departures.md`, 4.1).
     Measured,
@@ -29,11 +36,12 @@ pub enum VelocitySource {
 }
 
 impl VelocitySource {
-    /// The source of `controller`'s x̂: through the water without an observer, measured with.
+    /// The source of `controller`'s x̂: through the water without an observer, the water track
+    /// in the estimated current with one.
     pub fn of(controller: ControllerKind) -> Self {
         match controller {
             ControllerKind::Mpc => Self::ThroughWater,
-            ControllerKind::LesoMpc | ControllerKind::FtesoMpc => Self::Measured,
+            ControllerKind::LesoMpc | ControllerKind::FtesoMpc => Self::WaterTrack,
         }
     }
 }
@@ -82,7 +90,7 @@ impl ControllerStage {
     pub fn process(&mut self, m: &Measurement, e: &Estimate) -> Decision {
         let eta = Vector6::from(m.eta);
         let nu = match self.velocity {
-            VelocitySource::Measured => Vector6::from(m.nu),
+            VelocitySource::WaterTrack | VelocitySource::Measured => Vector6::from(m.nu),
             VelocitySource::Observer => nu_from_eta_dot(&Vector6::from(e.z1), &Vector6::from(e.z2)),
             VelocitySource::ThroughWater => Vector6::from(m.nu_r),
         };
@@ -91,6 +99,12 @@ impl ControllerStage {
         let current = match self.velocity {
             VelocitySource::ThroughWater => Vector3::zeros(),
             _ => self.current.update(&x_hat, &actuators, &d_hat),
+        };
+        let x_hat = match self.velocity {
+            VelocitySource::WaterTrack => {
+                State { eta, nu: Vector6::from(m.nu_r) + body_current(&Attitude::of(&eta), &current) }
+            }
+            _ => x_hat,
         };
         let here = self.guidance.update(&Vector2::new(eta[0], eta[1]));
         self.guidance.fill_reference(&here, eta[2], &current, self.mpc.config().pred_dt, &mut self.reference);
