@@ -53,6 +53,8 @@ pub struct Mpc {
     /// The same in physical units.
     plan_commands: Vec<Actuators>,
     has_plan: bool,
+    /// The thrust of the last command sent: u(k−1) of the thrust's constraint (16).
+    last_thrust: Option<f64>,
     failures: u64,
     cold_starts: u64,
     cuts: u64,
@@ -81,6 +83,7 @@ impl Mpc {
             plan: vec![[0.0; 3]; config.n_c],
             plan_commands: vec![Actuators::default(); config.n_c],
             has_plan: false,
+            last_thrust: None,
             failures: 0,
             cold_starts: 0,
             cuts: 0,
@@ -135,7 +138,10 @@ impl Mpc {
         let started = Instant::now();
         let d_body = body_disturbance(&input.x_hat.eta, &input.d_hat);
         let (q_v, r_weight) = (q_v(&self.config.weights, &d_body), r_weight(&self.config.weights, &d_body));
-        let u0 = self.moves.normalise(input.actuators).unwrap_or(self.plan[0]);
+        // Constraint (16) bounds the change of the command: thrust moves start from the thrust
+        // last commanded, not the measured one a lagging propeller holds back (departures.md 1.7).
+        let base = Actuators { thrust: self.last_thrust.unwrap_or(input.actuators.thrust), ..input.actuators };
+        let u0 = self.moves.normalise(base).unwrap_or(self.plan[0]);
         self.start_from_shifted_plan(&u0);
         let valid = input.reference.len() == self.config.n_p
             && input.x_hat.is_finite()
@@ -193,6 +199,7 @@ impl Mpc {
         };
         self.store_plan(&u0);
         let command = self.config.limits.clamp(self.plan_commands[0], input.actuators);
+        self.last_thrust = Some(command.thrust).filter(|t| t.is_finite());
         self.cold_starts += u64::from(cold_start);
         self.cuts += u64::from(work.cut);
         let elapsed = started.elapsed();

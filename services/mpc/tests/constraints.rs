@@ -168,3 +168,31 @@ fn an_exhausted_time_budget_ends_the_cycle_with_a_feasible_plan() {
         assert_eq!(mpc.failures(), 0);
     }
 }
+
+/// Constraint (16) bounds the change of the command, u(k) − u(k−1): with a propeller that has
+/// not answered yet (the measured thrust held at 0) the commanded thrust still rises at
+/// `thrust_rate_max`, not by one step over the measured thrust (`docs/departures.md`, 1.7).
+#[test]
+fn the_thrust_rate_counts_from_the_last_command_not_a_lagging_propeller() {
+    let config = MpcConfig::default();
+    let mut mpc = Mpc::new(config.clone(), common::nominal()).unwrap();
+    let mut x_hat = *common::plant_on_line().state();
+    x_hat.nu[0] = 0.0;
+    let reference = common::line_reference(&x_hat, &config);
+    let standing = Actuators::new(0.0, 0.0, 0.0);
+    let step = config.thrust_rate_max * config.ts;
+    let mut last = 0.0;
+    for cycle in 0..20 {
+        let input = MpcInput {
+            x_hat,
+            d_hat: Vector6::zeros(),
+            current: Vector3::zeros(),
+            actuators: standing,
+            reference: &reference,
+        };
+        let thrust = mpc.solve(&input).command.thrust;
+        assert!(thrust - last <= step + 1e-9, "cycle {cycle}: thrust {last} -> {thrust} N, more than {step} N");
+        last = thrust;
+    }
+    assert!(last > 8.0 * step, "after 1 s the command is {last} N: held within {step} N of the measured thrust");
+}
