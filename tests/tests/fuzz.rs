@@ -32,12 +32,20 @@ const SAMPLES: u64 = 10_000;
 /// Kinds 0 … 6 of every 8 samples are invalid, kind 7 valid but old.
 const INVALID: u64 = SAMPLES / 8 * 7;
 const OLD: u64 = SAMPLES - INVALID;
-/// Bad samples each of the test's publishers sends after each cycle's record. A subscriber
-/// buffers 4 samples per publisher (the oldest overwritten beyond that) and every service
-/// drains all its inputs at least once per cycle, after the cycle's record that released the
-/// previous batch; so at most two batches of a publisher wait in a buffer, and with 2 each
-/// none is lost before it is screened.
+/// Bad samples each of the test's publishers sends in one batch. A subscriber buffers 4 samples
+/// per publisher (the oldest overwritten beyond that), and every service drains all its inputs
+/// at least once between two cycle records (it needs the cycle's input to answer it). A batch
+/// is sent only after a cycle record at least [`SPACING`] past the one of the batch before:
+/// sending one after *every* record let three batches (6 samples) into one service's buffer
+/// when the test was preempted between seeing a record and sending its batch (the late batch,
+/// then at once the batches of the next two records), and the oldest sample was lost; that
+/// is the 9 999 of 10 000 the MPC once counted. With the spacing, at most two batches (4
+/// samples) arrive between two drains.
 const PER_CYCLE: u64 = 2;
+/// Cycle records between two batches, at least.
+const SPACING: u64 = 2;
+/// The rows a fuzzed run flies at least: one batch per `SPACING` cycles.
+const ROWS: usize = (SAMPLES / PER_CYCLE) as usize / PUBLISHERS * SPACING as usize;
 /// The test's publishers on the service: beside the stack's own one, as many as the services
 /// allow (`StackSettings::max_publishers`, 3), so that the fuzzing takes fewer cycles.
 const PUBLISHERS: usize = 2;
@@ -104,10 +112,10 @@ impl Stack {
         Self { run, up, stderr, children }
     }
 
-    /// Publishes `SAMPLES` samples made by `make(i, next cycle, bits)`, `PER_CYCLE` from each
-    /// publisher after each cycle record; `watch` is called between batches, and after the
-    /// last as long as it returns true.
-    fn fuzz<T: Payload>(&self, make: impl Fn(u64, u64, &mut Bits) -> T, mut watch: impl FnMut() -> bool) {
+    /// Publishes `total` samples made by `make(i, next cycle, bits)`, `PER_CYCLE` from each
+    /// publisher after a cycle record (`SPACING` records apart); `watch` is called between
+    /// batches, and after the last as long as it returns true.
+    fn fuzz<T: Payload>(&self, total: u64, make: impl Fn(u64, u64, &mut Bits) -> T, mut watch: impl FnMut() -> bool) {
         let transport = Transport::new(&self.run.name).expect("joining the run");
         let settings = StackSettings::default();
         let mut outs: Vec<Outbox<T>> =
@@ -115,25 +123,21 @@ impl Stack {
         let mut cycles = transport.inbox::<Cycle>(&settings).expect("a cycle subscriber");
         let mut bits = Bits(0x9e37_79b9_7f4a_7c15);
         let until = Instant::now() + PATIENCE;
-        let mut latest = 0;
+        let mut latest = None;
+        let mut batch: Option<u64> = None;
         let mut i = 0;
-        while i < SAMPLES {
-            assert!(Instant::now() < until, "{i} of {SAMPLES} bad samples sent within {PATIENCE:?}");
-            let mut recorded = 0;
-            cycles
-                .drain(|c| {
-                    recorded += 1;
-                    latest = latest.max(c.header.seq);
-                })
-                .expect("cycle records");
+        while i < total {
+            assert!(Instant::now() < until, "{i} of {total} bad samples sent within {PATIENCE:?}");
+            cycles.drain(|c| latest = latest.max(Some(c.header.seq))).expect("cycle records");
             watch();
-            if recorded == 0 {
+            let Some(latest) = latest.filter(|l| batch.is_none_or(|b| *l >= b + SPACING)) else {
                 std::thread::sleep(Duration::from_micros(200));
                 continue;
-            }
+            };
+            batch = Some(latest);
             for out in outs.iter_mut() {
                 out.update_connections().expect("connections");
-                for _ in 0..PER_CYCLE.min(SAMPLES - i) {
+                for _ in 0..PER_CYCLE.min(total - i) {
                     out.send(|s| *s = make(i, latest + 1, &mut bits)).expect("sending");
                     i += 1;
                 }
@@ -145,9 +149,10 @@ impl Stack {
         }
     }
 
-    /// Stops the run with `eddy down` after checking that no process died or was restarted;
-    /// returns run.json, timeseries.csv and everything eddy up and its children wrote to stderr.
-    fn stop(mut self) -> (Value, String, String) {
+    /// Stops the run with `eddy down` after checking that no process died or was restarted and
+    /// that it flew at least `rows` cycles as `eddy mission` does; returns run.json,
+    /// timeseries.csv and everything eddy up and its children wrote to stderr.
+    fn stop(mut self, rows_at_least: usize) -> (Value, String, String) {
         std::thread::sleep(Duration::from_millis(200));
         let after = self.run.status().expect("the run still answers");
         assert_eq!(child_pids(&after), self.children, "a process died or was restarted: {after}");
@@ -165,7 +170,7 @@ impl Stack {
             (Some(0), Some(0)),
             "the stack was disturbed: {file}"
         );
-        assert_undisturbed(&self.run, &rows);
+        assert_undisturbed(&self.run, &rows, rows_at_least);
         assert!(self.run.files().is_empty(), "left behind {:?}", self.run.files());
         (file, rows, stderr)
     }
@@ -173,7 +178,7 @@ impl Stack {
 
 /// The stack flew what `eddy mission` flies: its rows are the mission's first rows (the
 /// mission is flown as long as the stack was, one period per row after the header).
-fn assert_undisturbed(run: &Run, rows: &str) {
+fn assert_undisturbed(run: &Run, rows: &str, at_least: usize) {
     let mission = run.dir.join("mission");
     let n = rows.lines().count();
     let flown = format!("{}", (n - 1) as f64 * 0.05);
@@ -186,7 +191,7 @@ fn assert_undisturbed(run: &Run, rows: &str) {
         .expect("running eddy mission");
     assert!(status.success(), "eddy mission: {status}");
     let theirs = fs::read_to_string(mission.join("timeseries.csv")).expect("the mission's timeseries.csv");
-    assert!(n > (SAMPLES / PER_CYCLE) as usize / PUBLISHERS, "only {n} rows");
+    assert!(n > at_least, "only {n} rows");
     let differs = rows.lines().zip(theirs.lines()).position(|(a, b)| a != b);
     assert!(
         differs.is_none() && theirs.lines().count() >= n,
@@ -194,21 +199,21 @@ fn assert_undisturbed(run: &Run, rows: &str) {
     );
 }
 
-/// The MPC's counts as it printed them at its exit, `[invalid, old]` for measurements and
-/// estimates; zero without the line (it prints it only when it refused anything). The line is
-/// one write, but may follow a piece of another process's exit message.
-fn mpc_refused(stderr: &str) -> ([u64; 2], [u64; 2]) {
+/// The MPC's counts as it printed them at its exit, `[invalid, old, ahead]` for measurements
+/// and estimates, and its resyncs; zero without the line (it prints it only when it refused
+/// anything). The line is one write, but may follow a piece of another process's exit message.
+fn mpc_refused(stderr: &str) -> ([u64; 3], [u64; 3], u64) {
     const PREFIX: &str = "mpc: refused inputs: measurements ";
     let Some(line) = stderr.lines().find_map(|l| l.find(PREFIX).map(|at| &l[at + PREFIX.len()..])) else {
-        return ([0; 2], [0; 2]);
+        return ([0; 3], [0; 3], 0);
     };
     let n: Vec<u64> = line
         .split(|c: char| !c.is_ascii_digit())
         .filter(|w| !w.is_empty())
         .map(|w| w.parse().expect("a count"))
         .collect();
-    assert_eq!(n.len(), 4, "mpc: refused inputs: measurements {line}");
-    ([n[0], n[1]], [n[2], n[3]])
+    assert_eq!(n.len(), 7, "mpc: refused inputs: measurements {line}");
+    ([n[0], n[1], n[2]], [n[3], n[4], n[5]], n[6])
 }
 
 /// Bad command number `i`: each is invalid in at least one way, or of another cycle.
@@ -242,8 +247,8 @@ fn bad_command(i: u64, next: u64, bits: &mut Bits) -> Command {
 #[test]
 fn ten_thousand_bad_commands_are_counted_and_change_nothing() {
     let stack = Stack::start();
-    stack.fuzz(bad_command, || false);
-    let (file, _, _) = stack.stop();
+    stack.fuzz(SAMPLES, bad_command, || false);
+    let (file, _, _) = stack.stop(ROWS);
     let rejected = file["rejected_commands"].as_u64().expect("rejected_commands");
     let stale = file["stale_commands"].as_u64().expect("stale_commands");
     eprintln!("{SAMPLES} bad commands: {rejected} rejected, {stale} stale");
@@ -295,17 +300,17 @@ fn ten_thousand_bad_measurements_are_counted_by_the_observer_and_the_mpc() {
     let transport = Transport::new(&stack.run.name).expect("joining the run");
     let mut estimates = transport.inbox::<Estimate>(&StackSettings::default()).expect("an estimate subscriber");
     let mut counted = 0;
-    stack.fuzz(bad_measurement, || {
+    stack.fuzz(SAMPLES, bad_measurement, || {
         estimates.drain(|e| counted = counted.max(e.rejected_inputs)).expect("estimates");
         counted < SAMPLES
     });
     drop((estimates, transport));
-    let (_, _, stderr) = stack.stop();
-    let (measurements, estimates) = mpc_refused(&stderr);
+    let (_, _, stderr) = stack.stop(ROWS);
+    let (measurements, estimates, _) = mpc_refused(&stderr);
     eprintln!("{SAMPLES} bad measurements: the observer's estimates count {counted} rejected inputs, the mpc {measurements:?} (invalid, old)");
     assert_eq!(counted, SAMPLES, "rejected_inputs of the observer's estimates");
-    assert_eq!(measurements, [INVALID, OLD], "the mpc's refused measurements (invalid, old)");
-    assert_eq!(estimates, [0, 0], "the mpc's refused estimates (invalid, old)");
+    assert_eq!(measurements, [INVALID, OLD, 0], "the mpc's refused measurements (invalid, old, ahead)");
+    assert_eq!(estimates, [0; 3], "the mpc's refused estimates (invalid, old, ahead)");
 }
 
 /// Bad estimate number `i`: of the FTESO the run flies, generation 1 (the one in charge) or 2
@@ -352,10 +357,95 @@ fn bad_estimate(i: u64, next: u64, bits: &mut Bits) -> Estimate {
 #[test]
 fn ten_thousand_bad_estimates_are_counted_by_the_mpc() {
     let stack = Stack::start();
-    stack.fuzz(bad_estimate, || false);
-    let (_, _, stderr) = stack.stop();
-    let (measurements, estimates) = mpc_refused(&stderr);
+    stack.fuzz(SAMPLES, bad_estimate, || false);
+    let (_, _, stderr) = stack.stop(ROWS);
+    let (measurements, estimates, _) = mpc_refused(&stderr);
     eprintln!("{SAMPLES} bad estimates: the mpc counts {estimates:?} (invalid, old)");
-    assert_eq!(estimates, [INVALID, OLD], "the mpc's refused estimates (invalid, old)");
-    assert_eq!(measurements, [0, 0], "the mpc's refused measurements (invalid, old)");
+    assert_eq!(estimates, [INVALID, OLD, 0], "the mpc's refused estimates (invalid, old, ahead)");
+    assert_eq!(measurements, [0; 3], "the mpc's refused measurements (invalid, old, ahead)");
+}
+
+/// Issue 21, item 5: valid samples far ahead of the cycle being flown, `FAR` into each input.
+const FAR: u64 = 20;
+
+/// The `j`-th far-future `seq` after cycle `next`: consecutive ones a million cycles ahead, so
+/// that they also follow each other (a screen must not take them for its stream), and a few
+/// at the very end of the range.
+fn far(j: u64, next: u64) -> u64 {
+    if j % 5 == 4 {
+        u64::MAX - j
+    } else {
+        next + 1_000_000 + j
+    }
+}
+
+#[test]
+fn twenty_far_future_samples_into_each_input_are_refused_and_counted() {
+    let stack = Stack::start();
+    let transport = Transport::new(&stack.run.name).expect("joining the run");
+    let mut estimates = transport.inbox::<Estimate>(&StackSettings::default()).expect("an estimate subscriber");
+    stack.fuzz(
+        FAR,
+        |j, next, _| {
+            let mut c = Command { u_c: [100.0, 0.0, 0.0], ..Command::default() };
+            c.header.seq = far(j, next);
+            c
+        },
+        || false,
+    );
+    let mut counted = 0;
+    stack.fuzz(
+        FAR,
+        |j, next, _| {
+            let mut m = Measurement {
+                eta: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0],
+                nu: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ..Measurement::default()
+            };
+            m.header.seq = far(j, next);
+            m.header.sim_time_s = 0.05 * next as f64;
+            m
+        },
+        || {
+            estimates.drain(|e| counted = counted.max(e.rejected_inputs)).expect("estimates");
+            counted < FAR
+        },
+    );
+    stack.fuzz(
+        FAR,
+        |j, next, _| {
+            let mut e = Estimate {
+                kind: ObserverKind::Fteso as u32,
+                z1: [1.0, 1.0, 30.0, 0.0, 0.0, 0.0],
+                z2: [1.5, 0.0, 0.0, 0.0, 0.0, 0.0],
+                ..Estimate::default()
+            };
+            e.header.seq = far(j, next);
+            e.header.sim_time_s = 0.05 * next as f64;
+            e.header.generation = 1;
+            e
+        },
+        || false,
+    );
+    drop((estimates, transport));
+    // Long enough for every batch to be drained, and for a screen that would take a run of them
+    // for its stream (`screen::RESYNC_AFTER`) to do so.
+    let (file, _, stderr) = stack.stop(3 * FAR as usize);
+    let (measurements, estimates, resyncs) = mpc_refused(&stderr);
+    eprintln!(
+        "{FAR} far-future samples into each input: run.json {} stale commands; the observer counts {counted}; \
+         the mpc {measurements:?} measurements, {estimates:?} estimates (invalid, old, ahead), {resyncs} resyncs",
+        file["stale_commands"]
+    );
+    assert_eq!((file["rejected_commands"].as_u64(), file["stale_commands"].as_u64()), (Some(0), Some(FAR)));
+    assert_eq!(counted, FAR, "rejected_inputs of the observer's estimates");
+    assert_eq!(measurements, [0, 0, FAR], "the mpc's refused measurements (invalid, old, ahead)");
+    assert_eq!(estimates, [0, 0, FAR], "the mpc's refused estimates (invalid, old, ahead)");
+    assert_eq!(resyncs, 0, "a screen took the injected samples for its stream");
+    assert!(
+        stderr.contains(&format!(
+            "observer: {FAR} measurements rejected (0 invalid, 0 of an old cycle, {FAR} too far ahead); 0 resyncs"
+        )),
+        "the observer's line"
+    );
 }

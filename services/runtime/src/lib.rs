@@ -1,8 +1,9 @@
 //! What every service process of the stack shares: its common command line ([`NodeArgs`]),
 //! the shutdown flag set by SIGTERM / SIGINT, CPU pinning, the clock mode, the one exit-code
-//! table ([`exit`]), and the service loop with its input screen ([`service`]).
+//! table ([`exit`]), and the service loop ([`service`]) and its input screen ([`screen`]).
 
 pub mod exit;
+pub mod screen;
 pub mod service;
 
 use std::sync::atomic::{AtomicBool, Ordering};

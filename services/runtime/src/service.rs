@@ -6,73 +6,11 @@
 use std::time::Duration;
 
 use eddy_ipc::{Inbox, Outbox, Payload, Waiter, Wakeable};
-use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement, Sample, SeqGuard};
+use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement};
+
+pub use crate::screen::{Screen, Screened};
 
 use crate::{Fault, Shutdown, POLL};
-
-/// Whether a sample is fit to use at all: [`Sample::validate`], for an estimate
-/// [`Estimate::malformed`] (an observer's state may leave the plausibility ranges).
-pub trait Screened: Sample {
-    fn usable(&self) -> bool {
-        self.validate().is_ok()
-    }
-}
-
-impl Screened for Measurement {}
-impl Screened for Command {}
-impl Screened for Estimate {
-    fn usable(&self) -> bool {
-        !self.malformed()
-    }
-}
-
-/// The input screen of one inbox: a sample that is not [`Screened::usable`] is refused as
-/// invalid, one whose `seq` is not past the floor (the last cycle its service finished with
-/// this input, a [`SeqGuard`]) as old; both are counted.
-#[derive(Clone, Debug, Default)]
-pub struct Screen {
-    floor: SeqGuard,
-    pub invalid: u64,
-    pub old: u64,
-}
-
-impl Screen {
-    /// A usable sample past the floor; anything else is counted.
-    pub fn pass<T: Screened>(&mut self, s: &T) -> bool {
-        self.usable(s) && self.fresh(s.header().seq)
-    }
-
-    /// Whether `s` is usable; counts it as invalid if not.
-    pub fn usable<T: Screened>(&mut self, s: &T) -> bool {
-        let ok = s.usable();
-        self.invalid += u64::from(!ok);
-        ok
-    }
-
-    /// Whether `seq` is past the floor; counts it as old if not.
-    pub fn fresh(&mut self, seq: u64) -> bool {
-        let ok = self.floor.last_seq().is_none_or(|f| seq > f);
-        self.old += u64::from(!ok);
-        ok
-    }
-
-    /// Raises the floor to `seq` (the service is done with that cycle); never lowers it.
-    pub fn done(&mut self, seq: u64) {
-        if self.floor.last_seq().is_none_or(|f| seq > f) {
-            let _ = self.floor.accept(seq);
-        }
-    }
-
-    /// The floor: the last cycle done, if any.
-    pub fn floor(&self) -> Option<u64> {
-        self.floor.last_seq()
-    }
-
-    /// Samples refused so far.
-    pub fn refused(&self) -> u64 {
-        self.invalid + self.old
-    }
-}
 
 /// The publication stamp of an output sample.
 pub trait Published {
@@ -173,24 +111,4 @@ fn send_ready<S: Service>(service: &mut S, output: &mut Outbox<S::Output>) -> Re
         service.sent(&out)?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_screen_refuses_invalid_and_old_samples() {
-        let mut screen = Screen::default();
-        let mut m = Measurement::default();
-        m.header.seq = 4;
-        assert!(screen.pass(&m));
-        screen.done(4);
-        assert!(!screen.pass(&m), "cycle 4 is done");
-        m.header.seq = 5;
-        m.eta[0] = f64::NAN;
-        assert!(!screen.pass(&m));
-        screen.done(2); // never lowers the floor
-        assert_eq!((screen.invalid, screen.old, screen.floor()), (1, 1, Some(4)));
-    }
 }

@@ -7,6 +7,7 @@ use std::io::Write as _;
 use std::time::{Duration, Instant};
 
 use eddy_model::kinematics::eta_dot;
+use eddy_runtime::screen::MAX_LEAD;
 use eddy_runtime::service::{Screen, Service, Wake};
 use eddy_runtime::{Fault, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement};
@@ -20,10 +21,16 @@ pub struct Refused {
     pub invalid_measurements: u64,
     /// Valid measurements of a finished cycle, or not newer than the one waiting.
     pub old_measurements: u64,
+    /// Valid measurements too far ahead of the newest one taken (`screen::MAX_LEAD`).
+    pub ahead_measurements: u64,
     /// Estimates that failed `Sample::validate`.
     pub invalid_estimates: u64,
     /// Valid estimates of a finished cycle, or of an older generation than the one in use.
     pub old_estimates: u64,
+    /// Valid estimates too far ahead of the last cycle done.
+    pub ahead_estimates: u64,
+    /// Times a screen took its stream as it is now after a jump (`screen::RESYNC_SAMPLES`).
+    pub resyncs: u64,
 }
 
 impl Pending {
@@ -31,20 +38,31 @@ impl Pending {
         Refused {
             invalid_measurements: self.measurements.invalid,
             old_measurements: self.measurements.old,
+            ahead_measurements: self.measurements.ahead,
             invalid_estimates: self.estimate_screen.invalid,
             old_estimates: self.estimate_screen.old + self.older_estimates,
+            ahead_estimates: self.estimate_screen.ahead,
+            resyncs: self.measurements.resyncs + self.estimate_screen.resyncs,
         }
     }
 }
 
 impl Refused {
     /// The line the MPC prints at its exit when it refused anything:
-    /// `mpc: refused inputs: measurements A invalid, B old; estimates C invalid, D old`.
+    /// `mpc: refused inputs: measurements A invalid, B old, C ahead; estimates D invalid, E old,
+    /// F ahead; G resyncs`.
     pub fn report(&self) -> Option<String> {
         (*self != Self::default()).then(|| {
             format!(
-                "mpc: refused inputs: measurements {} invalid, {} old; estimates {} invalid, {} old",
-                self.invalid_measurements, self.old_measurements, self.invalid_estimates, self.old_estimates
+                "mpc: refused inputs: measurements {} invalid, {} old, {} ahead; estimates {} invalid, {} old, {} ahead; \
+                 {} resyncs",
+                self.invalid_measurements,
+                self.old_measurements,
+                self.ahead_measurements,
+                self.invalid_estimates,
+                self.old_estimates,
+                self.ahead_estimates,
+                self.resyncs
             )
         })
     }
@@ -129,7 +147,7 @@ impl Pending {
         m.header.stamps.observer_received_ns = e.header.stamps.observer_received_ns;
         m.header.stamps.estimate_published_ns = e.header.stamps.estimate_published_ns;
         m.header.stamps.mpc_received_ns = monotonic_ns();
-        self.estimates.retain(|&s, _| s > seq);
+        self.estimates.retain(|&s, _| s > seq && s - seq <= MAX_LEAD);
         self.measurement = None;
         self.estimate_screen.done(seq);
         self.observed = !fallback;
@@ -215,8 +233,18 @@ mod tests {
 
     #[test]
     fn the_refused_line_names_every_count() {
-        let r = Refused { invalid_measurements: 1, old_measurements: 22, invalid_estimates: 333, old_estimates: 0 };
-        let want = "mpc: refused inputs: measurements 1 invalid, 22 old; estimates 333 invalid, 0 old";
+        let r = Refused {
+            invalid_measurements: 1,
+            old_measurements: 22,
+            ahead_measurements: 4,
+            invalid_estimates: 333,
+            old_estimates: 0,
+            ahead_estimates: 5,
+            resyncs: 6,
+        };
+        let want =
+            "mpc: refused inputs: measurements 1 invalid, 22 old, 4 ahead; estimates 333 invalid, 0 old, 5 ahead; \
+                    6 resyncs";
         assert_eq!(r.report().as_deref(), Some(want));
         assert_eq!(Refused::default().report(), None);
     }
@@ -243,7 +271,40 @@ mod tests {
         assert!(got_e.d_hat.iter().all(|x| x.is_finite()));
         cycle.offer_measurement(&m); // cycle 5 is done
         cycle.offer_estimate(&e);
-        let want = Refused { invalid_measurements: 1, old_measurements: 1, invalid_estimates: 1, old_estimates: 1 };
+        let want = Refused {
+            invalid_measurements: 1,
+            old_measurements: 1,
+            invalid_estimates: 1,
+            old_estimates: 1,
+            ..Refused::default()
+        };
         assert_eq!(cycle.refused(), want);
+    }
+
+    #[test]
+    fn far_future_inputs_are_refused_and_the_cycle_goes_on() {
+        let mut cycle = Pending::default();
+        let at = |seq| {
+            let mut m = Measurement::default();
+            m.header.seq = seq;
+            let mut e = Estimate::default();
+            e.header = m.header;
+            (m, e)
+        };
+        for k in 5..8 {
+            let (m, e) = at(k);
+            let (far_m, far_e) = at(k + 1_000_000);
+            cycle.offer_measurement(&m);
+            cycle.offer_measurement(&far_m);
+            cycle.offer_estimate(&far_e);
+            cycle.offer_estimate(&e);
+            let (got_m, got_e, fallback) = cycle.ready(Duration::ZERO).expect("the cycle is ready");
+            assert_eq!((got_m.header.seq, got_e.header.seq, fallback), (k, k, false));
+        }
+        let r = cycle.refused();
+        // The first far estimate came before any cycle was done: taken, then dropped as out of
+        // reach of the cycle done.
+        assert_eq!((r.ahead_measurements, r.ahead_estimates, r.resyncs), (3, 2, 0), "{r:?}");
+        assert!(cycle.estimates.is_empty(), "{:?}", cycle.estimates.keys());
     }
 }

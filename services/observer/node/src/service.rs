@@ -44,7 +44,8 @@ pub struct Node {
     /// An estimate held back while the announcement goes first.
     held: Option<Estimate>,
     /// Refuses what must not reach the observer: invalid (`Sample::validate`: NaN, Inf, out of
-    /// range, a foreign layout) or of a cycle already processed (the floor). Published in
+    /// range, a foreign layout), of a cycle already processed (the floor) or too far ahead of
+    /// it (`eddy_runtime::screen::MAX_LEAD`); it resynchronises after a jump. Published in
     /// every estimate's `rejected_inputs`, with the observer's own count.
     screen: Screen,
     /// Measurements seen while a `--resume` waited.
@@ -142,7 +143,15 @@ impl Service for Node {
 
     fn finish(&mut self) {
         if self.screen.refused() > 0 {
-            eprintln!("observer: {} measurements rejected (invalid or of an old cycle)", self.screen.refused());
+            let s = &self.screen;
+            eprintln!(
+                "observer: {} measurements rejected ({} invalid, {} of an old cycle, {} too far ahead); {} resyncs",
+                s.refused(),
+                s.invalid,
+                s.old,
+                s.ahead,
+                s.resyncs
+            );
         }
     }
 }

@@ -67,7 +67,7 @@ impl Recorder {
         writeln!(timeseries, "{}", telemetry::header()).map_err(io)?;
         let mut timing = create(&dir.join("timing.csv"))?;
         writeln!(timing, "step,solve_us,cycle_us").map_err(io)?;
-        let (counts, commands) = (RunSummary::default(), Screen::default());
+        let (counts, commands) = (RunSummary::default(), Screen::clock_owner());
         Ok(Self { dir: dir.to_owned(), timeseries, timing, mode, counts, commands, early: 0, rows: 0 })
     }
 
@@ -113,7 +113,7 @@ impl Recorder {
     pub fn summary(&self) -> RunSummary {
         RunSummary {
             rejected_commands: self.commands.invalid,
-            stale_commands: self.commands.old + self.early,
+            stale_commands: self.commands.old + self.commands.ahead + self.early,
             ..self.counts.clone()
         }
     }
