@@ -112,6 +112,31 @@ fn launch_an_unknown_mode_is_named() {
 }
 
 #[test]
+fn launch_an_unknown_scheduling_policy_is_named() {
+    assert_launch_refused("[processes.mpc]\nsched = \"rr\"\n", "sched = \"rr\"");
+}
+
+#[test]
+fn launch_a_priority_out_of_range_is_named() {
+    assert_launch_refused("[processes.simulator]\nsched = \"fifo\"\npriority = 100\n", "processes.simulator.priority");
+}
+
+#[test]
+fn launch_fifo_with_spin_is_refused() {
+    assert_launch_refused("[processes.mpc]\nsched = \"fifo\"\nwait = \"spin\"\n", "processes.mpc.sched");
+}
+
+#[test]
+fn launch_a_non_boolean_mlockall_is_named() {
+    assert_launch_refused("[processes.observer]\nmlockall = 1\n", "mlockall");
+}
+
+#[test]
+fn node_a_priority_out_of_range_is_named() {
+    assert_node_refused("mpc", &["--sched", "fifo", "--priority", "0"], "--priority");
+}
+
+#[test]
 fn launch_a_missing_file_is_named() {
     assert_up_refused(&["--launch", "/nonexistent/eddy-launch.toml"], "--launch");
 }

@@ -1,8 +1,9 @@
 //! What every service process of the stack shares: its common command line ([`NodeArgs`]),
-//! the shutdown flag set by SIGTERM / SIGINT, CPU pinning, the clock mode, the one exit-code
+//! the shutdown flag set by SIGTERM / SIGINT, CPU pinning and real-time options ([`realtime`]), the clock mode, the one exit-code
 //! table ([`exit`]), and the service loop ([`service`]) and its input screen ([`screen`]).
 
 pub mod exit;
+pub mod realtime;
 pub mod screen;
 pub mod service;
 
@@ -14,6 +15,7 @@ use eddy_ipc::{RunName, Transport, WaitMode, Waiter};
 use eddy_stack::{ControllerKind, MissionConfig, Scenario};
 
 pub use exit::Fault;
+pub use realtime::RtArgs;
 
 /// How the simulator paces the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -60,6 +62,8 @@ pub struct NodeArgs {
     /// yielding the core: a sample is seen within microseconds, a core stays busy; for lockstep)
     #[arg(long, default_value = "block")]
     pub wait: WaitMode,
+    #[command(flatten)]
+    pub rt: RtArgs,
 }
 
 impl NodeArgs {
@@ -73,9 +77,11 @@ impl NodeArgs {
         Ok(MissionConfig::new(scenario, self.controller))
     }
 
-    /// Joins the run's transport, after pinning the process if asked to.
-    pub fn transport(&self) -> Result<Transport, Fault> {
+    /// Joins the run's transport, after pinning the process and applying its real-time options
+    /// (`who` names it in a warning).
+    pub fn transport(&self, who: &str) -> Result<Transport, Fault> {
         pin(self.cpu)?;
+        self.rt.apply(who)?;
         let run = RunName::new(&self.run).map_err(|e| Fault::Config(format!("--run: {e}")))?;
         Transport::new(&run).map_err(Fault::transport)
     }

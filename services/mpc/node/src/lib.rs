@@ -59,7 +59,7 @@ fn run(args: &Args) -> Result<(), Fault> {
     config.mpc.time_budget = (budget_ms > 0).then(|| Duration::from_millis(budget_ms));
     let stage = config.controller_stage().map_err(|e| Fault::Config(e.to_string()))?;
     let timeout = Duration::from_millis(args.estimate_timeout_ms.unwrap_or(if lockstep { 1000 } else { 10 }));
-    let transport = args.node.transport()?;
+    let transport = args.node.transport("mpc")?;
     let settings = StackSettings::default();
     let mut ports = Ports {
         first: transport.inbox(&settings).map_err(Fault::transport)?,

@@ -64,7 +64,7 @@ fn run(args: &Args) -> Result<(), Fault> {
     config.observer.validate().map_err(|e| Fault::Config(e.to_string()))?;
     // Read before anything is opened: a bad file is a configuration error, nothing started.
     let saved = args.resume_file.as_deref().map(service::read_snapshot).transpose()?;
-    let transport = args.node.transport()?;
+    let transport = args.node.transport("observer")?;
     let settings = StackSettings::default();
     // Every port before a swap's announcement: in lockstep the simulator waits for it before
     // the swap's first cycle, which this observer then receives, and the MPC has it by then.

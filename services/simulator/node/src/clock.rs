@@ -25,7 +25,7 @@ pub fn run(args: &Args) -> Result<(), Fault> {
     let shutdown = Shutdown::install()?;
     let config = args.node.mission_config()?;
     let mut stage = config.simulator_stage().map_err(|e| Fault::Config(e.to_string()))?;
-    let transport = args.node.transport()?;
+    let transport = args.node.transport("simulator")?;
     let settings = StackSettings::default();
     let mut ports = Ports {
         measurements: transport.outbox(&settings).map_err(Fault::transport)?,

@@ -62,6 +62,8 @@ pub struct LatencyArgs {
     /// Pin this process to one CPU core (index) [default: unpinned]
     #[arg(long)]
     cpu: Option<usize>,
+    #[command(flatten)]
+    rt: eddy_runtime::RtArgs,
 }
 
 #[derive(Debug, clap::Subcommand)]
@@ -106,6 +108,7 @@ fn report(args: &ReportArgs) -> Result<(), Failure> {
 fn record(args: &LatencyArgs, run: &RunName, out: &Path) -> Result<(), Failure> {
     let shutdown = Shutdown::install().map_err(anyhow::Error::from)?;
     eddy_runtime::pin(args.cpu).map_err(|e| Failure::usage(e.into()))?;
+    args.rt.apply("latency").map_err(|e| Failure::from(anyhow::Error::from(e)))?;
     fs::create_dir_all(out)
         .with_context(|| format!("--out {}: cannot create the output directory", out.display()))
         .map_err(Failure::output_dir)?;

@@ -11,7 +11,7 @@ use crate::command::mission::load_scenario;
 use crate::exit::{self, Failure};
 use crate::output;
 use crate::report::{MissionLog, RunFile};
-use crate::supervisor::launch::{self, Launch};
+use crate::supervisor::launch::{self, Launch, Role};
 use crate::supervisor::{self, registry, Ending, Outcome, Plan};
 
 /// Run the stack: simulator, observer and MPC as processes of their own, supervised.
@@ -86,6 +86,7 @@ fn run_name(s: &str) -> Result<RunName, String> {
 pub fn run(args: &UpArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let plan = plan(args)?;
+    require_rt(&plan.launch)?;
     output::prepare_dir(&plan.out, "timeseries.csv", args.force)?;
     // Whatever dead runs left, of any name; failing to is no reason not to fly.
     if let Err(e) = registry::reclaim(true) {
@@ -115,6 +116,9 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
             return Err(Failure::process(anyhow!("run {run}: {why}")));
         }
     }
+    if let Err(e) = record_realtime(&plan, &outcome) {
+        eprintln!("eddy up: warning: recording the real-time options in run.json: {e:#}");
+    }
     let results = MissionLog::read_stack(&plan.out, &plan.mission.scenario, plan.mission.controller.name())
         .and_then(|(log, file)| log.write_derived(&plan.out).map(|()| (log, file)));
     drop(entry);
@@ -128,6 +132,35 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
         Err(e) => return Err(e.context(format!("run {run}: reading the results in {}", plan.out.display())).into()),
     }
     failure.map_or(Ok(()), |e| Err(Failure::process(e)))
+}
+
+/// Refuses to start (exit code 1) when a process with `require_rt = true` would not be
+/// permitted its real-time options (the children inherit this process's limits).
+fn require_rt(launch: &Launch) -> Result<(), Failure> {
+    for role in Role::ALL.into_iter().filter(|r| launch.spec(*r).enabled && launch.spec(*r).require_rt) {
+        let refused = launch.spec(role).rt().not_permitted();
+        if !refused.is_empty() {
+            return Err(anyhow!(
+                "processes.{}: real-time options not permitted (require_rt = true): {}; nothing was started \
+                 (docs/realtime.md says how to set the limits)",
+                role.name(),
+                refused.join("; ")
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Adds `realtime` (per process: the options asked for and what it ran with) to `run.json`.
+fn record_realtime(plan: &Plan, outcome: &Outcome) -> anyhow::Result<()> {
+    let path = plan.out.join("run.json");
+    let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
+    let mut file: serde_json::Value = serde_json::from_str(&text).context("run.json")?;
+    if let Some(object) = file.as_object_mut() {
+        object.insert("realtime".to_owned(), outcome.realtime.clone());
+    }
+    output::write_json(&path, &file)
 }
 
 /// After a simulator failure: cuts `timeseries.csv` and `timing.csv` back to their complete
@@ -162,6 +195,7 @@ fn salvage(plan: &Plan, outcome: &Outcome, why: &str) -> anyhow::Result<usize> {
         "failsafe_cycles": count(1),
         "fallback_cycles": count(2),
         "restarts": outcome.restarts,
+        "realtime": outcome.realtime,
     });
     output::write_json(&plan.out.join("run.json"), &file)?;
     Ok(rows.len())

@@ -240,6 +240,26 @@ impl Children {
     pub fn restarts(&self) -> u32 {
         self.processes.iter().map(|p| p.restarts).sum()
     }
+
+    /// Per running process: the real-time options asked for and what it runs with, read from
+    /// `/proc` (`null` if it is gone).
+    pub fn realtime(&self) -> serde_json::Map<String, serde_json::Value> {
+        self.processes
+            .iter()
+            .map(|p| {
+                let applied = p.child.as_ref().and_then(|c| eddy_runtime::realtime::observe(c.id()));
+                let spec = &p.spec;
+                let requested = serde_json::json!({
+                    "sched": spec.sched,
+                    "priority": spec.priority,
+                    "mlockall": spec.mlockall,
+                    "cpu": spec.cpu,
+                    "require_rt": spec.require_rt,
+                });
+                (p.role.name().to_owned(), serde_json::json!({ "requested": requested, "applied": applied }))
+            })
+            .collect()
+    }
 }
 
 impl Process {
@@ -361,10 +381,10 @@ impl Process {
 }
 
 /// `<exe> node <role> --run R --scenario S --controller C --mode M [--duration D] [--cpu N]
-/// --wait W`,
+/// --wait W --sched S --priority P [--mlockall] [--require-rt]`,
 /// the role's own flags (an observer: `--generation G [--kind K]`, a restarted one
 /// `--resume [--resume-file F]`, a swap's new one also `--shadow-cycles N`), then the launch
-/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]`.
+/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]` and the real-time flags.
 fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<&Shadow>) -> Command {
     // The supervisor's own binary, even if the file has been replaced (rebuilt) since it
     // started; `ps` shows its path.
@@ -376,6 +396,7 @@ fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<
         if let Some(cpu) = spec.cpu {
             cmd.args(["--cpu", &cpu.to_string()]);
         }
+        rt_flags(&mut cmd, spec);
         cmd.args(&spec.args);
         return detach(cmd);
     }
@@ -388,6 +409,7 @@ fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<
         cmd.args(["--cpu", &cpu.to_string()]);
     }
     cmd.args(["--wait", spec.wait.name()]);
+    rt_flags(&mut cmd, spec);
     match role {
         Role::Simulator => {
             cmd.arg("--out").arg(&plan.out).args(["--subscribers", &plan.measurement_subscribers().to_string()]);
@@ -400,6 +422,18 @@ fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<
     }
     cmd.args(&spec.args);
     detach(cmd)
+}
+
+/// `--sched S --priority P [--mlockall] [--require-rt]`, as the launch file says.
+fn rt_flags(cmd: &mut Command, spec: &ProcessSpec) {
+    let rt = spec.rt();
+    cmd.args(["--sched", rt.sched.name(), "--priority", &rt.priority.to_string()]);
+    if rt.mlockall {
+        cmd.arg("--mlockall");
+    }
+    if rt.require_rt {
+        cmd.arg("--require-rt");
+    }
 }
 
 /// A restarted observer (generation > 1) resumes from its predecessor's latest estimate when

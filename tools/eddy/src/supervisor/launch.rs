@@ -6,7 +6,8 @@
 use std::fmt::Display;
 
 use eddy_ipc::WaitMode;
-use eddy_runtime::ClockMode;
+use eddy_runtime::realtime::{Sched, DEFAULT_PRIORITY, PRIORITY};
+use eddy_runtime::{ClockMode, RtArgs};
 use eddy_stack::swap::{SwapPlan, MAX_SHADOW_CYCLES};
 use eddy_stack::{ControllerKind, Scenario};
 use serde::{Deserialize, Deserializer};
@@ -67,6 +68,15 @@ pub struct ProcessSpec {
     /// How a service waits for its inputs (the latency tool always blocks).
     #[serde(deserialize_with = "wait")]
     pub wait: WaitMode,
+    /// Scheduling policy: `"other"` (time sharing) or `"fifo"` (SCHED_FIFO).
+    #[serde(deserialize_with = "sched")]
+    pub sched: Sched,
+    /// SCHED_FIFO priority, 1 … 99.
+    pub priority: u8,
+    /// Lock the process's memory (mlockall).
+    pub mlockall: bool,
+    /// Refuse to start when a real-time option is not permitted, instead of a warning.
+    pub require_rt: bool,
     /// Unset: the role's default, filled in by [`Launch::validate`].
     pub restart: Option<Restart>,
     pub max_restarts: u32,
@@ -81,6 +91,10 @@ impl Default for ProcessSpec {
             enabled: true,
             cpu: None,
             wait: WaitMode::Block,
+            sched: Sched::Other,
+            priority: DEFAULT_PRIORITY,
+            mlockall: false,
+            require_rt: false,
             restart: None,
             max_restarts: 3,
             window_s: 60.0,
@@ -178,6 +192,11 @@ impl Launch {
 }
 
 impl ProcessSpec {
+    /// The real-time options as the process gets them.
+    pub fn rt(&self) -> RtArgs {
+        RtArgs { sched: self.sched, priority: self.priority, mlockall: self.mlockall, require_rt: self.require_rt }
+    }
+
     /// Checks the spec of `role`; the error starts with the key.
     fn validate(&mut self, role: Role, cores: usize) -> Result<(), String> {
         if !self.enabled && !role.optional() {
@@ -185,6 +204,14 @@ impl ProcessSpec {
         }
         if let Some(cpu) = self.cpu.filter(|c| *c >= cores) {
             return Err(format!("cpu = {cpu}: this machine has cores 0 … {}", cores - 1));
+        }
+        if !PRIORITY.contains(&self.priority) {
+            return Err(format!("priority = {}: must be {} … {}", self.priority, PRIORITY.start(), PRIORITY.end()));
+        }
+        if self.sched == Sched::Fifo && self.wait == WaitMode::Spin {
+            return Err("sched = \"fifo\" with wait = \"spin\": a real-time process that never blocks starves \
+                        its core; use wait = \"block\""
+                .into());
         }
         if role == Role::Latency && self.wait == WaitMode::Spin {
             return Err("wait = \"spin\": the latency tool always blocks (it is off the cycle's path)".into());
@@ -225,6 +252,10 @@ fn controller<'de, D: Deserializer<'de>>(d: D) -> Result<ControllerKind, D::Erro
 }
 
 fn wait<'de, D: Deserializer<'de>>(d: D) -> Result<WaitMode, D::Error> {
+    parse_with(d, str::parse)
+}
+
+fn sched<'de, D: Deserializer<'de>>(d: D) -> Result<Sched, D::Error> {
     parse_with(d, str::parse)
 }
 
@@ -285,6 +316,14 @@ mod tests {
             ("[swap]\nat = [\"10:kalman\"]\n", "in [swap]"),
             ("[swap]\nat = [\"-1:leso\"]\n", "\"-1:leso\""),
             ("[swap]\nshadow_cycles = 0\n", "swap.shadow_cycles = 0"),
+            ("[processes.mpc]\nsched = \"rr\"\n", "sched = \"rr\""),
+            ("[processes.mpc]\nsched = \"rr\"\n", "use other or fifo"),
+            ("[processes.mpc]\npriority = 0\n", "processes.mpc.priority = 0: must be 1 … 99"),
+            ("[processes.simulator]\npriority = 100\n", "processes.simulator.priority = 100"),
+            ("[processes.observer]\npriority = -1\n", "priority = -1"),
+            ("[processes.mpc]\nmlockall = \"yes\"\n", "mlockall = \"yes\""),
+            ("[processes.mpc]\nrequire_rt = 1\n", "require_rt = 1"),
+            ("[processes.mpc]\nsched = \"fifo\"\nwait = \"spin\"\n", "processes.mpc.sched"),
         ] {
             let error = Launch::parse(text).unwrap_err();
             assert!(error.contains(named), "{text:?}: {error}");

@@ -76,6 +76,9 @@ pub enum Ending {
 pub struct Outcome {
     pub ending: Ending,
     pub restarts: u32,
+    /// Per process, the real-time options asked for and applied (read once every process had
+    /// started: at the first measurement), for `run.json`.
+    pub realtime: Value,
 }
 
 /// Runs `plan` to its end under the registry entry `entry`. SIGINT or SIGTERM stops it in
@@ -105,6 +108,7 @@ pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
         calls: control::serve(entry.listener.try_clone()?),
         children: Children::default(),
         started: Instant::now(),
+        realtime: None,
     };
     let ending = match supervisor.children.start(plan) {
         Ok(()) => supervisor.supervise(&shutdown),
@@ -129,6 +133,7 @@ struct Supervisor<'a> {
     calls: Receiver<Call>,
     children: Children,
     started: Instant,
+    realtime: Option<Value>,
 }
 
 impl Supervisor<'_> {
@@ -143,6 +148,11 @@ impl Supervisor<'_> {
             }
             if let Err(e) = self.estimates.drain(|e| watch.estimate(e)) {
                 return Ending::Failed(format!("watching the estimates: {e}"));
+            }
+            if self.realtime.is_none() && self.watch.cycle.is_some() {
+                // Every process applies its options before it opens a port, and the simulator
+                // measures only once they all have subscribed.
+                self.realtime = Some(Value::Object(self.children.realtime()));
             }
             if let Some(ending) = self.children.poll(self.plan, &self.transport, self.watch.last.as_ref()) {
                 return ending;
@@ -194,10 +204,11 @@ impl Supervisor<'_> {
     /// Stops the children, then releases the run's ports and services; from now on the
     /// control socket answers that the run is shutting down.
     fn stop(self, ending: Ending) -> Outcome {
-        let Self { mut children, calls, measurements, estimates, services, transport, .. } = self;
+        let Self { mut children, calls, measurements, estimates, services, transport, realtime, .. } = self;
         drop(calls);
+        let realtime = realtime.unwrap_or_else(|| Value::Object(children.realtime()));
         children.stop();
         drop((measurements, estimates, services, transport));
-        Outcome { ending, restarts: children.restarts() }
+        Outcome { ending, restarts: children.restarts(), realtime }
     }
 }
