@@ -37,6 +37,17 @@ impl Cycle {
     pub fn has(&self, flag: u32) -> bool {
         self.flags & flag == flag
     }
+
+    /// Whether the cycle missed its deadline: the one definition, which the simulator writes
+    /// (and counts in `run.json`'s `missed_deadlines`) and the latency tool reads. A deadline
+    /// exists only in realtime: cycle `k`'s is the end of its period, `k + 1` periods after
+    /// the run's epoch, and the cycle missed it when no valid command of cycle `k` had arrived
+    /// by then (one that came later is late, and the failsafe flew the period). A cycle merely
+    /// longer than the latency tool's budget (possible in lockstep) is not a miss; the tool
+    /// counts those apart.
+    pub fn missed(&self) -> bool {
+        self.has(Self::MISSED)
+    }
 }
 
 impl Sample for Cycle {

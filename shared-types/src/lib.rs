@@ -33,7 +33,7 @@ pub use cycle::Cycle;
 pub use estimate::{Estimate, ObserverKind};
 pub use header::{monotonic_ns, Header, StageStamps, LAYOUT_VERSION};
 pub use measurement::Measurement;
-pub use validate::{SampleError, SeqGuard};
+pub use validate::{SampleError, SeqGuard, MAX_LEAD};
 
 /// Common interface of the samples.
 pub trait Sample {

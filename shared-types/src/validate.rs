@@ -128,6 +128,14 @@ pub(crate) fn check_flags(field: &'static str, flags: u32, defined: u32) -> Resu
     }
 }
 
+/// How many cycles past the newest cycle a receiver took a sample may be and still be taken:
+/// 100 cycles, 5 s of the 50 ms period. Between two samples a receiver takes, its inputs move
+/// on by one cycle, or by a few after a slow cycle (a service buffers 4 samples per
+/// publisher); a valid sample further ahead is refused and counted as ahead, so that one
+/// sample with a far-future `seq` cannot lift a receiver's floor over every real sample that
+/// follows (a stall).
+pub const MAX_LEAD: u64 = 100;
+
 /// Rejects samples whose `seq` is not newer than the last accepted one
 /// (duplicates, reordering, a restarted publisher replaying old cycles).
 /// The first sample is always accepted.

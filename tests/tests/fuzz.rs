@@ -150,8 +150,8 @@ impl Stack {
     }
 
     /// Stops the run with `eddy down` after checking that no process died or was restarted and
-    /// that it flew at least `rows` cycles as `eddy mission` does; returns run.json,
-    /// timeseries.csv and everything eddy up and its children wrote to stderr.
+    /// that it flew at least `rows` cycles as `eddy mission` does; returns run.json (with
+    /// latency.json as its `latency`), timeseries.csv and everything eddy up and its children wrote to stderr.
     fn stop(mut self, rows_at_least: usize) -> (Value, String, String) {
         std::thread::sleep(Duration::from_millis(200));
         let after = self.run.status().expect("the run still answers");
@@ -162,8 +162,10 @@ impl Stack {
         wait_gone(&self.children, Duration::from_secs(5)).expect("children still alive");
         let stderr = self.stderr.join().expect("the stderr thread");
         let out = self.run.out();
-        let file: Value =
+        let mut file: Value =
             serde_json::from_str(&fs::read_to_string(out.join("run.json")).expect("run.json")).expect("JSON");
+        let latency = fs::read_to_string(out.join("latency.json")).expect("latency.json");
+        file["latency"] = serde_json::from_str(&latency).expect("JSON");
         let rows = fs::read_to_string(out.join("timeseries.csv")).expect("timeseries.csv");
         assert_eq!(
             (file["failsafe_cycles"].as_u64(), file["fallback_cycles"].as_u64()),
@@ -442,6 +444,12 @@ fn twenty_far_future_samples_into_each_input_are_refused_and_counted() {
     assert_eq!(measurements, [0, 0, FAR], "the mpc's refused measurements (invalid, old, ahead)");
     assert_eq!(estimates, [0, 0, FAR], "the mpc's refused estimates (invalid, old, ahead)");
     assert_eq!(resyncs, 0, "a screen took the injected samples for its stream");
+    let latency = &file["latency"];
+    assert_eq!(
+        (latency["ahead_samples"].as_u64(), latency["out_of_order_samples"].as_u64(), latency["lost_samples"].as_u64()),
+        (Some(FAR), Some(0), Some(0)),
+        "the latency tool's counts"
+    );
     assert!(
         stderr.contains(&format!(
             "observer: {FAR} measurements rejected (0 invalid, 0 of an old cycle, {FAR} too far ahead); 0 resyncs"

@@ -53,6 +53,10 @@ fn options_not_permitted_are_warned_about_naming_the_limit_and_the_run_flies() {
         assert!(warned, "no warning of the {who} naming {what:?}: {stderr}");
     }
     assert!(!stderr.contains("observer: warning"), "the observer asked for nothing: {stderr}");
+    let latency: Value =
+        serde_json::from_str(&fs::read_to_string(run.out().join("latency.json")).expect("latency.json")).expect("JSON");
+    let hash = latency["config_hash"].as_str().unwrap_or_default();
+    assert!(hash.len() == 16 && hash.chars().all(|c| c.is_ascii_hexdigit()), "config_hash: {}", latency["config_hash"]);
     let rt = &run_json(&run)["realtime"];
     assert_eq!(rt["mpc"]["requested"]["sched"], "fifo", "{rt}");
     assert_eq!(rt["mpc"]["requested"]["mlockall"], true, "{rt}");

@@ -52,6 +52,6 @@ pub use inbox::Inbox;
 pub use outbox::Outbox;
 pub use reclaim::{has_live_node, runs_with_files};
 pub use run::{ignore_missing, remove_run_files, RunName};
-pub use settings::StackSettings;
+pub use settings::{StackSettings, LISTENER_BUFFER};
 pub use transport::{DeadNodes, StackServices, Transport};
 pub use waiter::{Fired, Listener, WaitMode, Waiter, Wakeable};

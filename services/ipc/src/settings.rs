@@ -19,8 +19,14 @@ pub struct StackSettings {
     pub max_subscribers: usize,
     /// Samples a subscriber buffers per publisher; when full, the oldest is
     /// overwritten (safe overflow is always on, so a stalled subscriber never
-    /// blocks a publisher).
+    /// blocks a publisher). A subscriber asks for its own, up to
+    /// `max_subscriber_buffer_size`; the services' own ports take 4 (a
+    /// stalled service wakes to at most 4 cycles of backlog).
     pub subscriber_buffer_size: usize,
+    /// The largest buffer a subscriber may ask for: [`LISTENER_BUFFER`], the
+    /// latency tool's (a listener off the cycle's path that must see every
+    /// cycle even when it is descheduled for a while).
+    pub max_subscriber_buffer_size: usize,
     /// Samples a publisher keeps for late subscribers, delivered on the
     /// publisher's next `send` or `update_connections`. The stack's
     /// publishers send every cycle, so 0 (a late subscriber sees the next
@@ -30,6 +36,25 @@ pub struct StackSettings {
 
 impl Default for StackSettings {
     fn default() -> Self {
-        Self { max_publishers: 3, max_subscribers: 5, subscriber_buffer_size: 4, history_size: 0 }
+        Self {
+            max_publishers: 3,
+            max_subscribers: 5,
+            subscriber_buffer_size: 4,
+            max_subscriber_buffer_size: LISTENER_BUFFER,
+            history_size: 0,
+        }
+    }
+}
+
+/// The buffer of a listener that must lose no sample: 256 cycles, 12.8 s of realtime and
+/// at least 0.25 s of the fastest lockstep (about 1 ms a cycle). With 4, a 30 s lockstep run
+/// on a loaded host lost cycle records in the latency tool whenever it was descheduled for
+/// more than 4 cycles.
+pub const LISTENER_BUFFER: usize = 256;
+
+impl StackSettings {
+    /// The settings of a listener that must see every sample ([`LISTENER_BUFFER`]).
+    pub fn listener() -> Self {
+        Self { subscriber_buffer_size: LISTENER_BUFFER, ..Self::default() }
     }
 }

@@ -80,7 +80,7 @@ impl Transport {
     /// A subscriber of `T` on `<run>/<T::SERVICE>`; opened like
     /// [`Transport::outbox`].
     pub fn inbox<T: Payload>(&self, settings: &StackSettings) -> Result<Inbox<T>, IpcError> {
-        Inbox::new(self.channel(settings, Opening::OpenOrCreate)?)
+        Inbox::new(self.channel(settings, Opening::OpenOrCreate)?, settings.subscriber_buffer_size)
     }
 
     /// Removes the resources of the run's dead nodes (processes that died

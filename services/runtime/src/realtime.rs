@@ -97,7 +97,9 @@ impl RtArgs {
         }
         let refused = refused.join("; ");
         if self.require_rt {
-            return Err(Fault::Runtime(format!("{who}: real-time options not permitted (require_rt = true): {refused}")));
+            return Err(Fault::Runtime(format!(
+                "{who}: real-time options not permitted (require_rt = true): {refused}"
+            )));
         }
         // One write, so that the line stays whole among the other processes' messages.
         let line = format!("{who}: warning: running without {refused} (see docs/realtime.md)\n");

@@ -6,12 +6,7 @@ use std::time::{Duration, Instant};
 
 use eddy_shared_types::{Command, Estimate, Measurement, Sample};
 
-/// How many cycles past the floor a sample may be and still be taken: 100 cycles, 5 s of the
-/// 50 ms period. Between two samples a service takes, its inputs move on by one cycle, or by
-/// a few after a slow cycle (a subscriber buffers 4 samples per publisher); a sample further
-/// ahead is refused and counted as ahead, so that one valid sample with a far-future `seq`
-/// cannot lift the floor over every real sample that follows (a stall).
-pub const MAX_LEAD: u64 = 100;
+pub use eddy_shared_types::MAX_LEAD;
 /// Refused samples (old or ahead) in a row, each newer than the one before and within
 /// [`MAX_LEAD`] of it, after which a following screen takes the stream as it is now.
 pub const RESYNC_SAMPLES: u32 = 5;

@@ -9,7 +9,7 @@
 
 use std::collections::BTreeMap;
 
-use eddy_shared_types::{Command, Cycle, Measurement, Sample, StageStamps};
+use eddy_shared_types::{Command, Cycle, Measurement, Sample, StageStamps, MAX_LEAD};
 use hdrhistogram::Histogram;
 
 use crate::sequence::{Arrival, SeqAccount};
@@ -54,6 +54,9 @@ pub struct Samples {
     pub out_of_order: u64,
     /// Samples that failed validation (NaN, unknown flags, foreign layout).
     pub rejected: u64,
+    /// Valid commands or records more than `MAX_LEAD` cycles past the newest record (a
+    /// far-future `seq`), refused so that they do not count every real one out of order.
+    pub ahead: u64,
 }
 
 /// What a finished recording holds.
@@ -61,7 +64,10 @@ pub struct Samples {
 pub struct Recording {
     /// Cycles closed (distinct cycle records).
     pub cycles: u64,
+    /// Cycles the simulator flagged missed ([`Cycle::missed`]).
     pub misses: u64,
+    /// Cycles longer than the budget, missed or not (in lockstep there is no deadline).
+    pub over_budget: u64,
     /// Cycles flown without a command in time.
     pub failsafe: u64,
     /// Of those, the cycles whose command never came at all, not even late.
@@ -95,7 +101,8 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A recorder that counts a cycle longer than `budget_ns` as a deadline miss.
+    /// A recorder that counts the simulator's deadline misses and the cycles longer than
+    /// `budget_ns`.
     pub fn new(budget_ns: u64) -> Self {
         Self {
             budget_ns,
@@ -106,6 +113,7 @@ impl Recorder {
             recording: Recording {
                 cycles: 0,
                 misses: 0,
+                over_budget: 0,
                 failsafe: 0,
                 unanswered: 0,
                 realtime: false,
@@ -138,13 +146,13 @@ impl Recorder {
     /// its stamps are complete.
     pub fn cycle(&mut self, c: &Cycle) {
         let seq = c.header.seq;
-        if !self.accept(c) || self.records.observe(seq) == Arrival::Duplicate {
+        if !self.accept(c) || !self.within_lead(seq) || self.records.observe(seq) == Arrival::Duplicate {
             return;
         }
-        let missed = self.missed(c);
         let r = &mut self.recording;
         r.cycles += 1;
-        r.misses += u64::from(missed);
+        r.misses += u64::from(c.missed());
+        r.over_budget += u64::from(Stage::Cycle.span(&c.header.stamps).is_some_and(|ns| ns > self.budget_ns));
         r.failsafe += u64::from(c.has(Cycle::FAILSAFE));
         r.realtime |= c.has(Cycle::REALTIME);
         match (c.has(Cycle::FAILSAFE), self.waiting.remove(&seq)) {
@@ -160,7 +168,7 @@ impl Recorder {
     /// A command as the MPC published it; only needed for a cycle that closed without it.
     pub fn command(&mut self, c: &Command) {
         let seq = c.header.seq;
-        if !self.accept(c) || self.commands.observe(seq) == Arrival::Duplicate {
+        if !self.accept(c) || !self.within_lead(seq) || self.commands.observe(seq) == Arrival::Duplicate {
             return;
         }
         match self.waiting.remove(&seq) {
@@ -194,9 +202,14 @@ impl Recorder {
         valid
     }
 
-    /// The simulator flagged the cycle missed, or its command took longer than the budget.
-    fn missed(&self, c: &Cycle) -> bool {
-        c.has(Cycle::MISSED) || Stage::Cycle.span(&c.header.stamps).is_some_and(|ns| ns > self.budget_ns)
+    /// Whether `seq` is at most `MAX_LEAD` past the newest record (any before the first);
+    /// counts it as ahead if not.
+    fn within_lead(&mut self, seq: u64) -> bool {
+        let ok = self.records.newest().is_none_or(|n| seq <= n.saturating_add(MAX_LEAD));
+        if !ok {
+            self.recording.samples.ahead += 1;
+        }
+        ok
     }
 
     /// Closes the cycles before `seq` that still wait for their command, without it, and
@@ -219,7 +232,7 @@ impl Recorder {
                 histogram.saturating_record(ns);
             }
         }
-        let missed = self.missed(c);
+        let missed = c.missed();
         let measured = reach(&stamps).map(|(ns, stage)| WorstCycle {
             seq: c.header.seq,
             sim_time_s: c.header.sim_time_s,

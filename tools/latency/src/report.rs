@@ -59,8 +59,12 @@ pub struct Report {
     /// Cycles recorded (distinct cycle records received).
     pub cycles: u64,
     pub budget_ms: f64,
-    /// Cycles over the budget or flagged missed by the simulator.
+    /// Deadline misses: the cycles the simulator flagged missed (`Cycle::missed`, realtime
+    /// only), the same cycles as `run.json`'s `missed_deadlines`.
     pub misses: u64,
+    /// Cycles longer than the budget, missed or not.
+    #[serde(default)]
+    pub over_budget_cycles: u64,
     /// Cycles flown without a command in time.
     pub failsafe_cycles: u64,
     /// Of those, the cycles whose command never came at all (the MPC skipped or lost them).
@@ -74,6 +78,9 @@ pub struct Report {
     pub out_of_order_samples: u64,
     /// Samples that failed validation.
     pub rejected_samples: u64,
+    /// Valid commands or records far ahead of the newest record (`MAX_LEAD`).
+    #[serde(default)]
+    pub ahead_samples: u64,
     /// Every stage, in pipeline order.
     pub stages: BTreeMap<Stage, StageStats>,
     /// The observer hand-overs (swaps, and restarts), each with its window of cycles and the
@@ -178,6 +185,7 @@ impl Report {
             cycles: recording.cycles,
             budget_ms,
             misses: recording.misses,
+            over_budget_cycles: recording.over_budget,
             failsafe_cycles: recording.failsafe,
             unanswered_cycles: recording.unanswered,
             worst: recording.worst.as_ref().map(Worst::of),
@@ -185,6 +193,7 @@ impl Report {
             duplicate_samples: recording.samples.duplicated,
             out_of_order_samples: recording.samples.out_of_order,
             rejected_samples: recording.samples.rejected,
+            ahead_samples: recording.samples.ahead,
             stages: stages.map(|(&stage, h)| (stage, StageStats::of(h))).collect(),
             swaps: recording.swaps.iter().map(SwapReport::of).collect(),
         }
@@ -213,14 +222,17 @@ impl Report {
             lines.push(format!("{:<17}{:>8}{cells}", stage.name(), s.count));
         }
         lines.push(format!(
-            "misses {}, failsafe cycles {} ({} never answered), lost {}, duplicated {}, out of order {}, rejected {}",
+            "misses {}, over budget {}, failsafe cycles {} ({} never answered), lost {}, duplicated {}, out of order {}, \
+             rejected {}, ahead {}",
             self.misses,
+            self.over_budget_cycles,
             self.failsafe_cycles,
             self.unanswered_cycles,
             self.lost_samples,
             self.duplicate_samples,
             self.out_of_order_samples,
-            self.rejected_samples
+            self.rejected_samples,
+            self.ahead_samples
         ));
         lines.push(match &self.worst {
             Some(w) => format!("worst cycle: {}", w.line()),

@@ -47,6 +47,11 @@ impl SeqAccount {
         self.first = Some(self.first.map_or(seq, |f| f.min(seq)));
     }
 
+    /// The newest `seq` received, if any.
+    pub fn newest(&self) -> Option<u64> {
+        self.newest
+    }
+
     pub fn contains(&self, seq: u64) -> bool {
         self.seen.contains(&seq)
     }

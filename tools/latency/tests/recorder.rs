@@ -87,20 +87,34 @@ fn known_stamps_give_known_stage_values() {
 }
 
 #[test]
-fn over_budget_and_flagged_cycles_are_misses() {
+fn flagged_cycles_are_misses_and_long_ones_over_budget() {
     let mut recorder = Recorder::new(BUDGET_NS);
     let mut slow = HEALTHY;
-    slow[4] = 52 * MS; // the MPC took 52 ms
+    slow[4] = 52 * MS; // the MPC took 52 ms, yet the simulator had the command in time
     slow[5] = 52 * MS + 20 * US;
     recorder.cycle(&complete(0, HEALTHY));
     recorder.cycle(&complete(1, slow));
-    assert_eq!(recorder.misses(), 1);
+    assert_eq!(recorder.misses(), 0, "a miss is the simulator's flag (Cycle::missed), not a long cycle");
     recorder.cycle(&missed(2));
-    assert_eq!(recorder.misses(), 2, "a flagged cycle is a miss at once, before its command");
+    assert_eq!(recorder.misses(), 1, "a flagged cycle is a miss at once, before its command");
     let r = report(recorder);
-    assert_eq!((r.cycles, r.misses, r.failsafe_cycles), (3, 2, 1));
+    assert_eq!((r.cycles, r.misses, r.over_budget_cycles, r.failsafe_cycles), (3, 1, 1, 1));
     assert_eq!(stage(&r, Stage::Cycle).count, 2);
     assert!(r.over_budget());
+}
+
+#[test]
+fn far_future_commands_and_records_are_counted_ahead_not_out_of_order() {
+    let mut recorder = Recorder::new(BUDGET_NS);
+    recorder.cycle(&complete(0, HEALTHY)); // the lead counts from the newest record
+    for seq in 1..=10 {
+        recorder.command(&command(seq, HEALTHY));
+        recorder.command(&command(seq + 1_000_000, HEALTHY));
+        recorder.cycle(&complete(seq, HEALTHY));
+        recorder.cycle(&complete(seq + 2_000_000, HEALTHY));
+    }
+    let r = report(recorder);
+    assert_eq!((r.cycles, r.ahead_samples, r.out_of_order_samples, r.lost_samples), (11, 20, 0, 0));
 }
 
 #[test]

@@ -46,7 +46,7 @@ fn hgrm_files_read_back_with_the_json_maximum() {
     assert!((cycle_max - 3_700_000.0).abs() < 3_700.0 * 2.0, "{cycle_max}");
     assert_eq!(json["worst"]["seq"], 150);
     assert_eq!(json["worst"]["stage"], "mpc_compute");
-    assert_eq!(json["misses"], 1);
+    assert_eq!((json["misses"].as_u64(), json["over_budget_cycles"].as_u64()), (Some(0), Some(1)));
 }
 
 #[test]

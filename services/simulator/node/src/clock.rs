@@ -64,7 +64,7 @@ pub fn run(args: &Args) -> Result<(), Fault> {
         let row = stage.apply(&command, flags);
         let cycle = cycle_record(&m, received.as_ref(), args.node.mode);
         ports.cycles.send(|out| *out = cycle).map_err(Fault::transport)?;
-        recorder.record(&row, received.as_ref())?;
+        recorder.record(&row, received.as_ref(), cycle.missed())?;
     }
     let summary = RunSummary {
         completed: stage.complete(),

@@ -87,22 +87,21 @@ impl Recorder {
         }
     }
 
-    /// Records one period; `received` is the command of the cycle, if it came in time.
-    pub fn record(&mut self, row: &TelemetryRow, received: Option<&Command>) -> Result<(), Fault> {
+    /// Records one period; `received` is the command of the cycle, if it came in time;
+    /// `missed` whether its record says it missed its deadline (`Cycle::missed`).
+    pub fn record(&mut self, row: &TelemetryRow, received: Option<&Command>, missed: bool) -> Result<(), Fault> {
         let mut line = String::with_capacity(1024);
         row.write(&mut line);
         writeln!(self.timeseries, "{line}").map_err(io)?;
-        match received {
-            Some(c) => {
-                let s = &c.header.stamps;
-                let cycle_us = s.command_received_ns.saturating_sub(s.measurement_published_ns) as f64 / 1e3;
-                writeln!(self.timing, "{},{},{}", c.header.seq, c.solve_ns as f64 / 1e3, cycle_us).map_err(io)?;
-                self.counts.fallback_cycles += u64::from(c.flags & Command::FALLBACK_NO_OBSERVER != 0);
-                self.counts.mpc_failures += u64::from(c.status == MpcStatus::Failed as u32);
-                self.counts.mpc_cold_starts += u64::from(c.flags & Command::COLD_START != 0);
-            }
-            None => self.counts.missed_deadlines += u64::from(self.mode == ClockMode::Realtime),
+        if let Some(c) = received {
+            let s = &c.header.stamps;
+            let cycle_us = s.command_received_ns.saturating_sub(s.measurement_published_ns) as f64 / 1e3;
+            writeln!(self.timing, "{},{},{}", c.header.seq, c.solve_ns as f64 / 1e3, cycle_us).map_err(io)?;
+            self.counts.fallback_cycles += u64::from(c.flags & Command::FALLBACK_NO_OBSERVER != 0);
+            self.counts.mpc_failures += u64::from(c.status == MpcStatus::Failed as u32);
+            self.counts.mpc_cold_starts += u64::from(c.flags & Command::COLD_START != 0);
         }
+        self.counts.missed_deadlines += u64::from(missed);
         self.rows += 1;
         if self.mode == ClockMode::Realtime || self.rows.is_multiple_of(FLUSH_EVERY) {
             self.flush()?;

@@ -34,8 +34,9 @@ const NS_PER_US: f64 = 1e3;
 ///   mpc_compute        MPC had both inputs → command published
 ///   mpc_to_sim         command published → simulator received it
 ///   cycle              measurement published → command received by the simulator
-/// A cycle over --budget-ms, or one the simulator flagged as missed, is a deadline miss,
-/// reported as it happens; lost, duplicated, out-of-order and invalid samples are counted.
+/// A cycle the simulator flagged as missed (realtime: no valid command by the end of its
+/// period) is a deadline miss, reported as it happens; cycles over --budget-ms are counted
+/// apart; lost, duplicated, out-of-order, invalid and far-ahead samples are counted.
 /// It records until SIGTERM / SIGINT or until the run's simulator is gone, then writes into
 /// DIR: latency.json, latency-<stage>.hgrm (HdrHistogram's percentile-distribution text, for
 /// its plotting tools), latency.png (percentile curves with the budget line), and prints a
@@ -53,7 +54,7 @@ pub struct LatencyArgs {
     /// Directory for the report (created if missing; usually the run's output directory)
     #[arg(long, value_name = "DIR", required = true)]
     out: Option<PathBuf>,
-    /// A cycle longer than this is a deadline miss (ms), > 0
+    /// A cycle longer than this is counted as over budget (ms), > 0
     #[arg(long, value_name = "MS", default_value_t = 50.0, value_parser = crate::parse::positive("ms"))]
     budget_ms: f64,
     /// Hash of the run's configuration, recorded in latency.json [default: none]
@@ -123,7 +124,9 @@ fn record(args: &LatencyArgs, run: &RunName, out: &Path) -> Result<(), Failure> 
 /// The run's samples, until a signal or until its simulator is gone.
 fn listen(run: &RunName, budget_ns: u64, shutdown: &Shutdown) -> anyhow::Result<Recording> {
     let transport = Transport::new(run)?;
-    let settings = StackSettings::default();
+    // A deep buffer (`LISTENER_BUFFER`): the tool is off the cycle's path and may be
+    // descheduled for many lockstep cycles, but must see every one.
+    let settings = StackSettings::listener();
     // The simulator starts once its measurement subscribers are there, so the other inboxes are
     // opened first: they are connected before the first cycle.
     let mut cycles = transport.inbox::<Cycle>(&settings)?;
@@ -139,7 +142,7 @@ fn listen(run: &RunName, budget_ns: u64, shutdown: &Shutdown) -> anyhow::Result<
         commands.update_connections()?;
         measurements.update_connections()?;
         // One wake-up per cycle: the simulator sends a cycle's record after its measurement
-        // and command, so those are in their buffers by then (4 deep, ample for one cycle).
+        // and command, so those are in their buffers by then.
         if waiter.wait(&[&cycles], POLL)?.is_empty() {
             transport.cleanup_dead_nodes(); // a killed simulator's ports go, so it is seen gone
         }

@@ -7,6 +7,9 @@ mod run;
 mod spec;
 mod summary;
 
+/// The stable hash of a run's configuration, as a sweep's summary and `latency.json` record it.
+pub use spec::config_hash;
+
 use std::path::PathBuf;
 
 use crate::exit::{self, Failure};

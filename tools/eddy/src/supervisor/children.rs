@@ -384,7 +384,8 @@ impl Process {
 /// --wait W --sched S --priority P [--mlockall] [--require-rt]`,
 /// the role's own flags (an observer: `--generation G [--kind K]`, a restarted one
 /// `--resume [--resume-file F]`, a swap's new one also `--shadow-cycles N`), then the launch
-/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]` and the real-time flags.
+/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR --config-hash H
+/// [--cpu N]` and the real-time flags (H: the mission's `config_hash`, as a sweep records it).
 fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<&Shadow>) -> Command {
     // The supervisor's own binary, even if the file has been replaced (rebuilt) since it
     // started; `ps` shows its path.
@@ -393,6 +394,8 @@ fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<
     let (role, spec) = (p.role, &p.spec);
     if role == Role::Latency {
         cmd.args(["latency", "--run", plan.run.as_str()]).arg("--out").arg(&plan.out);
+        let hash = crate::command::sweep::config_hash(&plan.mission.scenario, plan.mission.controller);
+        cmd.args(["--config-hash", &hash]);
         if let Some(cpu) = spec.cpu {
             cmd.args(["--cpu", &cpu.to_string()]);
         }
