@@ -1,11 +1,13 @@
 //! The price of running the controller as separate processes: the same lockstep mission
 //! through the stack (`eddy up --mode lockstep`) and in one process (`eddy mission`), timed
 //! back to back in one run, reported as ratios, and checked to give byte-identical telemetry.
-//! The stack runs four times per pair: with the default launch (blocking waits, unpinned), with
-//! `wait = "spin"` for the three services, spinning with the simulator and the observer on core 0
-//! and the MPC alone on core 1 (the MPC, the only long stage, never shares its core with a
-//! spinner), and with the three services pinned to core 0 (blocking: each wake-up then hands the
-//! core over instead of waking an idle one). The latency tool blocks and is unpinned in all:
+//! The stack runs five times per pair: with the default launch (deadline-aware waits, unpinned),
+//! with `wait = "block"` for the three services, with `wait = "spin"`, spinning with the
+//! simulator and the observer on core 0 and the MPC alone on core 1 (the MPC, the only long
+//! stage, never shares its core with a spinner), and with the three services pinned to core 0
+//! (blocking: each wake-up then hands the core over instead of waking an idle one). The latency
+//! tool blocks and is unpinned in all. Each line gives the best and the median of the pairs'
+//! ratios (each stack run over the mission run of its own pair):
 //!
 //! ```sh
 //! cargo build --release -p eddy-cli
@@ -76,11 +78,12 @@ fn timed(args: &Args, verb: &[&str], dir: &Path) -> anyhow::Result<f64> {
 }
 
 /// The stack's variants: name, launch file (None: the default).
-const VARIANTS: [(&str, Option<&str>); 4] = [
-    ("blocking waits", None),
+const VARIANTS: [(&str, Option<&str>); 5] = [
+    ("deadline waits (default)", None),
+    ("blocking waits", Some("[processes.simulator]\nwait = \"block\"\n[processes.observer]\nwait = \"block\"\n[processes.mpc]\nwait = \"block\"\n")),
     ("spinning waits", Some("[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n")),
     ("spinning, MPC on core 1", Some("[processes.simulator]\nwait = \"spin\"\ncpu = 0\n[processes.observer]\nwait = \"spin\"\ncpu = 0\n[processes.mpc]\nwait = \"spin\"\ncpu = 1\n")),
-    ("one core, blocking", Some("[processes.simulator]\ncpu = 0\n[processes.observer]\ncpu = 0\n[processes.mpc]\ncpu = 0\n")),
+    ("one core, blocking", Some("[processes.simulator]\ncpu = 0\nwait = \"block\"\n[processes.observer]\ncpu = 0\nwait = \"block\"\n[processes.mpc]\ncpu = 0\nwait = \"block\"\n")),
 ];
 
 fn main() -> anyhow::Result<()> {
@@ -99,6 +102,7 @@ fn main() -> anyhow::Result<()> {
     }
     let mut best_mission = f64::INFINITY;
     let mut best = vec![f64::INFINITY; stacks.len()];
+    let mut ratios = vec![Vec::new(); stacks.len()];
     for i in 0..args.repeat {
         let mission = timed(&args, &["mission", "--quiet"], &mission_dir)?;
         best_mission = best_mission.min(mission);
@@ -109,6 +113,7 @@ fn main() -> anyhow::Result<()> {
             verb.extend(["--run", &run]);
             let wall = timed(&args, &verb, dir)?;
             best[k] = best[k].min(wall);
+            ratios[k].push(wall / mission);
             line += &format!(", {name} {wall:.2} s ({:.3})", wall / mission);
         }
         println!("{line}");
@@ -116,9 +121,15 @@ fn main() -> anyhow::Result<()> {
     let mission = fs::read(mission_dir.join("timeseries.csv"))?;
     println!("{} / {}, {} s, best of {} (goal <= 1.10):", args.scenario, args.controller, args.duration, args.repeat);
     println!("  eddy mission {best_mission:.2} s");
-    for ((name, _, dir), wall) in stacks.iter().zip(&best) {
+    for (((name, _, dir), wall), ratios) in stacks.iter().zip(&best).zip(&mut ratios) {
         let same = if fs::read(dir.join("timeseries.csv"))? == mission { "byte-identical" } else { "DIFFERENT" };
-        println!("  eddy up, {name} {wall:.2} s: stack / mission = {:.3}; timeseries.csv {same}", wall / best_mission);
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios[ratios.len() / 2];
+        println!(
+            "  eddy up, {name} {wall:.2} s: stack / mission = {:.3} best, {median:.3} median of pairs; \
+             timeseries.csv {same}",
+            wall / best_mission
+        );
     }
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! Sleeping until one of several inboxes has something.
 
 use core::time::Duration;
+use std::cell::Cell;
 use std::time::Instant;
 
 use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSet, WaitSetAttachmentId, WaitSetBuilder};
@@ -22,9 +23,17 @@ pub trait Wakeable {
 /// How a [`Waiter`] waits.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum WaitMode {
+    /// Learn when the next sample is due and sleep in the kernel until shortly before it, then
+    /// poll shared memory for at most [`MAX_POLL`], then sleep again until notified: a sample
+    /// that comes when predicted costs a hot hop instead of a kernel wake-up, and the core is
+    /// busy only around the moments samples are due. The moment is predicted two ways, from
+    /// the last arrival (a periodic stream: realtime) and from the start of the wait (the
+    /// answer to what was just sent: lockstep), and the one that predicted the last arrivals
+    /// better is used; so in lockstep a service polls briefly after it sent, then blocks.
+    #[default]
+    Deadline,
     /// Sleep in the kernel until notified (epoll): no CPU while waiting, and each wake-up costs
     /// the kernel's scheduling latency (measured in `docs/results.md`, Section 2.3).
-    #[default]
     Block,
     /// Poll the inboxes' shared memory, yielding the core between polls: a sample is seen within
     /// microseconds, and the waiting process keeps a core busy (it yields it to any other
@@ -35,6 +44,7 @@ pub enum WaitMode {
 impl WaitMode {
     pub fn name(self) -> &'static str {
         match self {
+            Self::Deadline => "deadline",
             Self::Block => "block",
             Self::Spin => "spin",
         }
@@ -46,9 +56,10 @@ impl std::str::FromStr for WaitMode {
 
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
+            "deadline" => Ok(Self::Deadline),
             "block" => Ok(Self::Block),
             "spin" => Ok(Self::Spin),
-            _ => Err(format!("unknown wait mode `{s}`: use block or spin")),
+            _ => Err(format!("unknown wait mode `{s}`: use deadline, block or spin")),
         }
     }
 }
@@ -79,6 +90,8 @@ impl Fired {
 pub struct Waiter {
     waitset: WaitSet<ipc::Service>,
     mode: WaitMode,
+    /// [`WaitMode::Deadline`]: when samples came, to predict the next.
+    due: Cell<Due>,
 }
 
 impl Waiter {
@@ -93,7 +106,7 @@ impl Waiter {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(iceoryx("creating a WaitSet"))?;
-        Ok(Self { waitset, mode })
+        Ok(Self { waitset, mode, due: Cell::new(Due::default()) })
     }
 
     /// Sleeps until at least one of `inboxes` (at most 64) is notified or
@@ -106,13 +119,46 @@ impl Waiter {
     /// fired inboxes' samples afterwards: a sample that arrives in between
     /// costs at worst one extra, empty wake-up, never a lost one.
     ///
-    /// With [`WaitMode::Spin`] the same, polling: an inbox with samples counts as notified.
+    /// With [`WaitMode::Spin`] the same, polling: an inbox with samples counts as notified;
+    /// with [`WaitMode::Deadline`] sleeping, then polling around the predicted arrival.
     pub fn wait(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<Fired, IpcError> {
         assert!(inboxes.len() <= 64, "a Waiter watches at most 64 inboxes");
         match self.mode {
             WaitMode::Block => self.block(inboxes, timeout),
             WaitMode::Spin => spin(inboxes, timeout),
+            WaitMode::Deadline => self.deadline(inboxes, timeout),
         }
+    }
+
+    /// [`WaitMode::Deadline`]: sleep until the poll window before the predicted arrival, poll
+    /// through it, sleep for the rest.
+    fn deadline(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<Fired, IpcError> {
+        let now = Instant::now();
+        let until = now + timeout;
+        let mut due = self.due.get();
+        let since = *due.since.get_or_insert(now);
+        self.due.set(due);
+        let mut fired = poll(inboxes)?;
+        if fired.is_empty() {
+            if let Some((open, close)) = due.window(since) {
+                if open > now {
+                    fired = self.block(inboxes, open.min(until) - now)?;
+                }
+                let close = close.min(until);
+                if fired.is_empty() && Instant::now() < close {
+                    fired = spin(inboxes, close - Instant::now())?;
+                }
+            }
+        }
+        let left = until.saturating_duration_since(Instant::now());
+        if fired.is_empty() && !left.is_zero() {
+            fired = self.block(inboxes, left)?;
+        }
+        if !fired.is_empty() {
+            due.arrived(since, Instant::now());
+            self.due.set(due);
+        }
+        Ok(fired)
     }
 
     fn block(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<Fired, IpcError> {
@@ -140,22 +186,144 @@ impl Waiter {
     }
 }
 
+/// The longest a [`WaitMode::Deadline`] waiter polls in one wait: 1 ms, 2 % of the 50 ms
+/// period.
+pub const MAX_POLL: Duration = Duration::from_micros(1_000);
+/// The least half-width of the poll window around a predicted arrival.
+const MIN_MARGIN: Duration = Duration::from_micros(150);
+
+/// When samples came, for [`WaitMode::Deadline`]: the gap after the start of a wait and the
+/// gap after the previous arrival, each as a moving mean with its mean error.
+#[derive(Clone, Copy, Debug, Default)]
+struct Due {
+    /// When the current wait began (the first call since the last arrival).
+    since: Option<Instant>,
+    last: Option<Instant>,
+    after_wait: Predictor,
+    after_arrival: Predictor,
+}
+
+/// A moving mean (1/8 weight for the newest) of a gap, and of its absolute error, in ns.
+#[derive(Clone, Copy, Debug, Default)]
+struct Predictor {
+    mean: Option<f64>,
+    error: f64,
+}
+
+impl Predictor {
+    fn learn(&mut self, gap: Duration) {
+        let gap = gap.as_nanos() as f64;
+        match self.mean {
+            Some(mean) => {
+                self.error += ((gap - mean).abs() - self.error) / 8.0;
+                self.mean = Some(mean + (gap - mean) / 8.0);
+            }
+            None => self.mean = Some(gap),
+        }
+    }
+}
+
+impl Due {
+    /// Files an arrival seen at `at`, in a wait that began at `since`.
+    fn arrived(&mut self, since: Instant, at: Instant) {
+        self.after_wait.learn(at - since);
+        if let Some(last) = self.last {
+            self.after_arrival.learn(at - last);
+        }
+        self.last = Some(at);
+        self.since = None;
+    }
+
+    /// The poll window around the predicted arrival, by the better predictor: the prediction
+    /// ± twice its mean error (at least [`MIN_MARGIN`]), at most [`MAX_POLL`] wide; none before
+    /// anything was learnt.
+    fn window(&self, since: Instant) -> Option<(Instant, Instant)> {
+        let by_wait = self.after_wait.mean.map(|m| (since, m, self.after_wait.error));
+        let by_arrival = self.last.zip(self.after_arrival.mean).map(|(l, m)| (l, m, self.after_arrival.error));
+        let (from, mean, error) = match (by_wait, by_arrival) {
+            (Some(w), Some(a)) => {
+                if a.2 < w.2 {
+                    a
+                } else {
+                    w
+                }
+            }
+            (w, a) => w.or(a)?,
+        };
+        let margin = Duration::from_nanos((2.0 * error) as u64).clamp(MIN_MARGIN, MAX_POLL / 2);
+        let predicted = from + Duration::from_nanos(mean as u64);
+        Some((predicted.checked_sub(margin).unwrap_or(from).max(from), predicted + margin))
+    }
+}
+
+/// One look at the inboxes: those with samples count as notified (their notifications drained).
+fn poll(inboxes: &[&dyn Wakeable]) -> Result<Fired, IpcError> {
+    let mut fired = Fired::default();
+    for (index, inbox) in inboxes.iter().enumerate() {
+        if inbox.has_samples()? {
+            fired.0 |= 1 << index;
+            inbox.listener().try_wait(|_| ()).map_err(iceoryx("draining a listener"))?;
+        }
+    }
+    Ok(fired)
+}
+
 /// Polls until an inbox has samples or `timeout` passes. The notifications of the samples found
 /// are drained, so that the listeners' queues stay short (a notification that comes after its
 /// sample was seen is drained at the next find).
 fn spin(inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<Fired, IpcError> {
     let started = Instant::now();
     loop {
-        let mut fired = Fired::default();
-        for (index, inbox) in inboxes.iter().enumerate() {
-            if inbox.has_samples()? {
-                fired.0 |= 1 << index;
-                inbox.listener().try_wait(|_| ()).map_err(iceoryx("draining a listener"))?;
-            }
-        }
+        let fired = poll(inboxes)?;
         if !fired.is_empty() || started.elapsed() >= timeout {
             return Ok(fired);
         }
         std::thread::yield_now();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: Duration = Duration::from_millis(1);
+
+    #[test]
+    fn a_periodic_stream_is_predicted_from_the_last_arrival() {
+        let mut due = Due::default();
+        let t0 = Instant::now();
+        // Arrivals every 50 ms; the waits begin at varying moments after each (the service's
+        // own work varies), so the gap after the last arrival is the steady one.
+        for (k, work) in [3u32, 20, 7, 31, 12, 25, 5, 18, 9, 27].into_iter().enumerate() {
+            let arrival = t0 + 50 * MS * k as u32;
+            due.arrived(arrival.checked_sub(50 * MS - work * MS).unwrap_or(t0), arrival);
+        }
+        let last = t0 + 50 * MS * 9;
+        let (open, close) = due.window(last + 4 * MS).expect("learnt");
+        let next = last + 50 * MS;
+        assert!(open <= next && next <= close, "{:?} … {:?} around {:?}", open - last, close - last, next - last);
+        assert!(close - open <= MAX_POLL, "{:?}", close - open);
+    }
+
+    #[test]
+    fn an_answer_is_predicted_from_the_start_of_the_wait() {
+        let mut due = Due::default();
+        let t0 = Instant::now();
+        let mut at = t0;
+        // Lockstep: the answer comes 150 µs after the wait begins, the cycles take 1 … 9 ms.
+        for k in 0..10u32 {
+            let since = at + MS * (1 + k % 9);
+            at = since + Duration::from_micros(150);
+            due.arrived(since, at);
+        }
+        let since = at + 4 * MS;
+        let (open, close) = due.window(since).expect("learnt");
+        assert_eq!(open, since, "polls at once after sending");
+        assert!(close >= since + Duration::from_micros(150) && close - open <= MAX_POLL, "{:?}", close - open);
+    }
+
+    #[test]
+    fn nothing_is_predicted_before_an_arrival() {
+        assert!(Due::default().window(Instant::now()).is_none());
     }
 }

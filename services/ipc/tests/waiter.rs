@@ -1,6 +1,6 @@
 //! The Waiter wakes on a send, says which inbox it was, times out without
-//! one, and does not wake again for samples already seen: blocking and
-//! spinning alike.
+//! one, and does not wake again for samples already seen: blocking,
+//! spinning and deadline-aware alike.
 
 mod common;
 
@@ -16,6 +16,7 @@ use eddy_shared_types::{Command, Measurement};
 fn wakes_on_a_send_from_another_thread_and_names_the_inbox() {
     wakes_on_a_send(WaitMode::Block);
     wakes_on_a_send(WaitMode::Spin);
+    wakes_on_a_send(WaitMode::Deadline);
 }
 
 fn wakes_on_a_send(mode: WaitMode) {
@@ -52,6 +53,7 @@ fn wakes_on_a_send(mode: WaitMode) {
 fn times_out_without_a_send_and_does_not_wake_again_after_one() {
     times_out_and_wakes_once(WaitMode::Block);
     times_out_and_wakes_once(WaitMode::Spin);
+    times_out_and_wakes_once(WaitMode::Deadline);
 }
 
 fn times_out_and_wakes_once(mode: WaitMode) {

@@ -58,9 +58,10 @@ pub struct NodeArgs {
     /// Pin this process to one CPU core (index); unpinned by default
     #[arg(long)]
     pub cpu: Option<usize>,
-    /// How the process waits for its inputs: block (sleep until notified) or spin (poll,
-    /// yielding the core: a sample is seen within microseconds, a core stays busy; for lockstep)
-    #[arg(long, default_value = "block")]
+    /// How the process waits for its inputs: deadline (sleep until shortly before the next
+    /// input is due, then poll shared memory for at most 1 ms), block (sleep until notified) or
+    /// spin (poll, yielding the core: a sample is seen within microseconds, a core stays busy)
+    #[arg(long, default_value = "deadline")]
     pub wait: WaitMode,
     #[command(flatten)]
     pub rt: RtArgs,

@@ -90,7 +90,7 @@ impl Default for ProcessSpec {
         Self {
             enabled: true,
             cpu: None,
-            wait: WaitMode::Block,
+            wait: WaitMode::Deadline,
             sched: Sched::Other,
             priority: DEFAULT_PRIORITY,
             mlockall: false,
