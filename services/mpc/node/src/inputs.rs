@@ -287,9 +287,7 @@ mod tests {
         let at = |seq| {
             let mut m = Measurement::default();
             m.header.seq = seq;
-            let mut e = Estimate::default();
-            e.header = m.header;
-            (m, e)
+            (m, Estimate { header: m.header, ..Estimate::default() })
         };
         for k in 5..8 {
             let (m, e) = at(k);
