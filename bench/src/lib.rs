@@ -6,3 +6,14 @@
 pub mod link;
 pub mod measure;
 pub mod topology;
+
+/// The `eddy` binary next to the running benchmark's executable (target/release/eddy).
+pub fn eddy() -> anyhow::Result<std::path::PathBuf> {
+    use anyhow::Context;
+    let exe = std::env::current_exe()?;
+    let path = exe.parent().context("no directory")?.join("eddy");
+    if !path.exists() {
+        anyhow::bail!("{} not found: build it first with `cargo build --release -p eddy-cli`", path.display());
+    }
+    Ok(path)
+}

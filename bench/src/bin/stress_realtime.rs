@@ -21,6 +21,7 @@ use std::sync::Arc;
 
 use anyhow::{bail, Context};
 use clap::Parser;
+use eddy_bench::eddy;
 use serde_json::Value;
 
 /// A realtime stack beside a CPU hog on every core, with and without SCHED_FIFO.
@@ -47,15 +48,6 @@ const VARIANTS: [(&str, &str); 2] = [
          [processes.mpc]\nsched = \"fifo\"\npriority = 60\nmlockall = true\n",
     ),
 ];
-
-fn eddy() -> anyhow::Result<PathBuf> {
-    let exe = std::env::current_exe()?;
-    let path = exe.parent().context("no directory")?.join("eddy");
-    if !path.exists() {
-        bail!("{} not found: build it first with `cargo build --release -p eddy-cli`", path.display());
-    }
-    Ok(path)
-}
 
 /// Busy threads, one per core, until dropped.
 struct Hog {
