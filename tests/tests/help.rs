@@ -46,6 +46,7 @@ fn the_cli_verbs_list_their_exit_codes() {
         &["swap-observer"],
         &["latency"],
         &["latency", "report"],
+        &["record"],
         &["mission"],
         &["maneuver"],
         &["compare"],

@@ -52,7 +52,7 @@ impl<T: Payload> Channel<T> {
             .publish_subscribe::<T>()
             .max_publishers(settings.max_publishers)
             .max_subscribers(settings.max_subscribers)
-            .subscriber_max_buffer_size(settings.subscriber_buffer_size)
+            .subscriber_max_buffer_size(settings.subscriber_buffer_size.max(settings.listener_buffer_size))
             .history_size(settings.history_size)
             .enable_safe_overflow(true);
         let event = node

@@ -18,10 +18,11 @@ pub struct Inbox<T: Payload> {
 }
 
 impl<T: Payload> Inbox<T> {
-    pub(crate) fn new(channel: Channel<T>) -> Result<Self, IpcError> {
+    /// An inbox that buffers `buffer` samples per publisher (the oldest is overwritten).
+    pub(crate) fn new(channel: Channel<T>, buffer: usize) -> Result<Self, IpcError> {
         let what = || format!("creating a {} inbox", T::SERVICE);
         Ok(Self {
-            subscriber: channel.pubsub.subscriber_builder().create().map_err(iceoryx(what()))?,
+            subscriber: channel.pubsub.subscriber_builder().buffer_size(buffer).create().map_err(iceoryx(what()))?,
             listener: channel.event.listener_builder().create().map_err(iceoryx(what()))?,
             service: channel.pubsub,
         })

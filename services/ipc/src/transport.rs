@@ -80,7 +80,13 @@ impl Transport {
     /// A subscriber of `T` on `<run>/<T::SERVICE>`; opened like
     /// [`Transport::outbox`].
     pub fn inbox<T: Payload>(&self, settings: &StackSettings) -> Result<Inbox<T>, IpcError> {
-        Inbox::new(self.channel(settings, Opening::OpenOrCreate)?)
+        Inbox::new(self.channel(settings, Opening::OpenOrCreate)?, settings.subscriber_buffer_size)
+    }
+
+    /// A listener's subscriber of `T`: as [`Transport::inbox`], with the deeper buffer of
+    /// [`StackSettings::listener_buffer_size`], for a process off the cycle's path.
+    pub fn listener_inbox<T: Payload>(&self, settings: &StackSettings) -> Result<Inbox<T>, IpcError> {
+        Inbox::new(self.channel(settings, Opening::OpenOrCreate)?, settings.listener_buffer_size)
     }
 
     /// Removes the resources of the run's dead nodes (processes that died

@@ -15,8 +15,13 @@ const TEST: &str = "a_killed_participant_is_cleaned_and_replaced";
 
 /// One publisher slot only: the replacement can publish only once the dead
 /// publisher's slot was freed.
-const SETTINGS: StackSettings =
-    StackSettings { max_publishers: 1, max_subscribers: 5, subscriber_buffer_size: 4, history_size: 0 };
+const SETTINGS: StackSettings = StackSettings {
+    max_publishers: 1,
+    max_subscribers: 5,
+    subscriber_buffer_size: 4,
+    listener_buffer_size: 4,
+    history_size: 0,
+};
 
 /// The child: a simulator that publishes until it is killed (or, should the
 /// parent die first, gives up after a while).

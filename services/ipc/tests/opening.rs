@@ -59,7 +59,13 @@ fn settings_are_minimum_requirements_when_opening() {
     let _services = supervisor.create_services(&created).unwrap();
     let transport = Transport::new(&guard.run).unwrap();
 
-    let less = StackSettings { max_publishers: 1, max_subscribers: 1, subscriber_buffer_size: 1, history_size: 0 };
+    let less = StackSettings {
+        max_publishers: 1,
+        max_subscribers: 1,
+        subscriber_buffer_size: 1,
+        listener_buffer_size: 1,
+        history_size: 0,
+    };
     transport.inbox::<Estimate>(&less).unwrap();
 
     let more_publishers = StackSettings { max_publishers: created.max_publishers + 1, ..created };

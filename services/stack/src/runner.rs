@@ -6,6 +6,7 @@ use eddy_guidance::{Guidance, GuidanceError, Path};
 use eddy_model::{Remus100, Remus100Params, State};
 use eddy_mpc::{CurrentEstimation, CurrentEstimator, FalFeedback, Mpc, MpcConfig, ObserverResponse, PhaseTimes, Work};
 use eddy_observer::{NominalModel, ObserverConfig, ObserverKind};
+use eddy_shared_types::{Command, Estimate, Measurement};
 use eddy_simulator::{
     ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex,
 };
@@ -129,10 +130,15 @@ pub enum MissionError {
     Mpc(String),
 }
 
-/// One control period: its telemetry row, the MPC's wall-clock phase times and its work.
+/// One control period: its samples (as the stack's processes would exchange them), its
+/// telemetry row, the MPC's wall-clock phase times and its work.
 #[derive(Clone, Debug)]
 pub struct CycleRecord {
     pub step: u64,
+    pub measurement: Measurement,
+    /// The estimate in charge.
+    pub estimate: Estimate,
+    pub command: Command,
     pub row: TelemetryRow,
     pub times: PhaseTimes,
     pub work: Work,
@@ -205,6 +211,7 @@ impl Mission {
         let estimate = self.observers.process(&measurement);
         let decision = self.controller.process(&measurement, &estimate);
         let row = self.sim.apply(&decision.command, 0);
-        Some(CycleRecord { step, row, times: decision.output.times, work: decision.output.work })
+        let (times, work) = (decision.output.times, decision.output.work);
+        Some(CycleRecord { step, measurement, estimate, command: decision.command, row, times, work })
     }
 }

@@ -3,6 +3,7 @@
 
 mod command;
 mod exit;
+mod flight;
 mod output;
 mod parse;
 mod plot;
@@ -33,6 +34,7 @@ enum Command {
     Down(command::down::DownArgs),
     SwapObserver(command::swap_observer::SwapObserverArgs),
     Latency(command::latency::LatencyArgs),
+    Record(command::record::RecordArgs),
     Clean(command::clean::CleanArgs),
     #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::help())]
     Node(command::node::Node),
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Down(args) => command::down::run(args),
         Command::SwapObserver(args) => command::swap_observer::run(args),
         Command::Latency(args) => command::latency::run(args),
+        Command::Record(args) => command::record::run(args),
         Command::Clean(args) => command::clean::run(args),
         Command::Node(_) => unreachable!("dispatched above"),
     };

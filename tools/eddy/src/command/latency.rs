@@ -123,9 +123,9 @@ fn listen(run: &RunName, budget_ns: u64, shutdown: &Shutdown) -> anyhow::Result<
     let settings = StackSettings::default();
     // The simulator starts once its measurement subscribers are there, so the other inboxes are
     // opened first: they are connected before the first cycle.
-    let mut cycles = transport.inbox::<Cycle>(&settings)?;
-    let mut commands = transport.inbox::<Command>(&settings)?;
-    let mut measurements = transport.inbox::<Measurement>(&settings)?;
+    let mut cycles = transport.listener_inbox::<Cycle>(&settings)?;
+    let mut commands = transport.listener_inbox::<Command>(&settings)?;
+    let mut measurements = transport.listener_inbox::<Measurement>(&settings)?;
     let waiter = Waiter::new()?;
     let mut recorder = Recorder::new(budget_ns);
     let mut live = Live::default();

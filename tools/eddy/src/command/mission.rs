@@ -6,6 +6,7 @@ use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::exit::{self, Failure};
+use crate::flight::{self, MissionRecorder, Record};
 use crate::output;
 use crate::report::{self, MissionLog};
 
@@ -35,6 +36,9 @@ use crate::report::{self, MissionLog};
 ///                    η_prop and k_s used, solve-time statistics, SQP iterations, failures
 ///   track.png, track3d.png, cross_track.png, disturbance.png (d̂ against d), states.png,
 ///   energy.png, weights.png
+///   flight.mcap      (unless --record none) every cycle's measurement, estimate, command
+///                    and cycle record, the telemetry rows and the events, as JSON with JSON
+///                    Schemas: open it in Foxglove; `eddy replay` flies a stage again on it
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct MissionArgs {
@@ -63,6 +67,9 @@ pub struct MissionArgs {
     /// Cycles each swap's new observer runs in shadow before it takes over, 1 … 100
     #[arg(long, value_name = "N", default_value_t = DEFAULT_SHADOW_CYCLES)]
     shadow_cycles: u64,
+    /// What to record beside the CSV files
+    #[arg(long, value_enum, default_value_t = Record::Mcap)]
+    record: Record,
 }
 
 /// Loads a built-in scenario by name or a scenario file by path, with `duration` applied.
@@ -77,6 +84,16 @@ pub fn load_scenario(name: &str, duration: Option<f64>) -> Result<Scenario, Fail
 
 /// Flies `config` with the observer swaps of `swaps` to the end, reporting progress to `bar`.
 pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result<MissionLog, Failure> {
+    fly_recorded(config, swaps, bar, None).map(|(log, _)| log)
+}
+
+/// [`fly`], recording every cycle into `recorder` if given; returns its report too.
+pub fn fly_recorded(
+    config: MissionConfig,
+    swaps: &SwapPlan,
+    bar: &ProgressBar,
+    mut recorder: Option<MissionRecorder>,
+) -> Result<(MissionLog, Option<eddy_flight::Report>), Failure> {
     let waypoints_en = config.scenario.waypoints_en.clone();
     let depth = config.scenario.depth_m;
     let (scenario, controller) = (config.scenario.name.clone(), config.controller.to_string());
@@ -88,6 +105,9 @@ pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result
     while let Some(record) = mission.step() {
         if !record.row.eta.iter().chain(&record.row.nu).all(|v| v.is_finite()) {
             return Err(anyhow::anyhow!("the simulation diverged at t = {} s", record.row.t).into());
+        }
+        if let Some(r) = recorder.as_mut() {
+            r.cycle(&record);
         }
         timing.push(record.times);
         rows.push(record.row);
@@ -106,7 +126,8 @@ pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result
             }
         }
     }
-    Ok(MissionLog {
+    let report = recorder.map(|r| r.finish(mission.swap_events(), mission.config().plant.ts));
+    let log = MissionLog {
         scenario,
         controller,
         completed: mission.completed(),
@@ -118,7 +139,8 @@ pub fn fly(config: MissionConfig, swaps: &SwapPlan, bar: &ProgressBar) -> Result
         mpc_cold_starts: mission.mpc_cold_starts(),
         waypoints_en,
         depth,
-    })
+    };
+    Ok((log, report))
 }
 
 /// A progress bar on stderr (hidden when `quiet` or when stderr is not a terminal).
@@ -146,9 +168,29 @@ pub fn run(args: &MissionArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let label = format!("{} {}", scenario.name, args.controller);
     let swaps = SwapPlan { at: args.swap_at.clone(), shadow_cycles: args.shadow_cycles };
-    let log = fly(MissionConfig::new(scenario, args.controller), &swaps, &progress_bar(&label, args.quiet))?;
+    let config = MissionConfig::new(scenario, args.controller);
+    let recorder = match args.record {
+        Record::Mcap => {
+            flight::check_room(&dir, config.max_steps())?;
+            let run = dir.display().to_string();
+            let about = flight::About {
+                verb: "eddy mission",
+                run: &run,
+                scenario_arg: &args.scenario,
+                mission: &config,
+                mode: "lockstep",
+                launch: None,
+            };
+            Some(MissionRecorder::new(flight::start(&dir, &flight::metadata(&about))?))
+        }
+        Record::None => None,
+    };
+    let (log, report) = fly_recorded(config, &swaps, &progress_bar(&label, args.quiet), recorder)?;
     log.write(&dir)?;
     print_summary(&log, &dir, started.elapsed().as_secs_f64());
+    if let Some(report) = report {
+        println!("{}", flight::summary(&report));
+    }
     Ok(())
 }
 

@@ -9,6 +9,7 @@ pub mod latency;
 pub mod maneuver;
 pub mod mission;
 pub mod node;
+pub mod record;
 pub mod status;
 pub mod swap_observer;
 pub mod sweep;

@@ -8,11 +8,13 @@ use eddy_stack::swap::{SwapAt, SwapPlan};
 use eddy_stack::{ControllerKind, MissionConfig};
 
 use crate::command::mission::load_scenario;
+use crate::command::record;
 use crate::exit::{self, Failure};
+use crate::flight::{self, Record};
 use crate::output;
 use crate::report::{MissionLog, RunFile};
-use crate::supervisor::launch::{self, Launch};
-use crate::supervisor::{self, registry, Ending, Outcome, Plan};
+use crate::supervisor::launch::{self, Launch, Role};
+use crate::supervisor::{self, registry, Ending, Outcome, Plan, RECORDER_METADATA, RECORDER_REPORT};
 
 /// Run the stack: simulator, observer and MPC as processes of their own, supervised.
 ///
@@ -46,6 +48,10 @@ use crate::supervisor::{self, registry, Ending, Outcome, Plan};
 ///                    completed = false, ended_by, steps and the counts read off the
 ///                    rows kept, restarts; the CSVs are cut to complete rows, exit code 5
 ///   metrics.json and the figures, as `eddy mission`
+///   flight.mcap      unless --record none: written by the recorder process (`eddy record
+///                    --help`): every sample, the telemetry rows and the events, with the
+///                    run, its settings, the launch file and the commit as metadata; its
+///                    counts (lost, dropped, failed writes, lag) are run.json's "recorder"
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct UpArgs {
@@ -74,6 +80,9 @@ pub struct UpArgs {
     /// repeatable, replaces the launch file's [swap] at [default: the launch file's]
     #[arg(long, value_name = "SECONDS:KIND")]
     swap_at: Vec<SwapAt>,
+    /// What to record beside the CSV files [default: the launch file's]
+    #[arg(long, value_enum)]
+    record: Option<Record>,
     /// Overwrite results already in --out
     #[arg(long)]
     force: bool,
@@ -87,12 +96,21 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
     let started = Instant::now();
     let plan = plan(args)?;
     output::prepare_dir(&plan.out, "timeseries.csv", args.force)?;
+    let recording = plan.launch.runs(Role::Recorder);
+    if recording {
+        flight::check_room(&plan.out, plan.mission.max_steps())?;
+        check_writable(&plan.out)?;
+    }
     // Whatever dead runs left, of any name; failing to is no reason not to fly.
     if let Err(e) = registry::reclaim(true) {
         eprintln!("eddy up: warning: reclaiming dead runs: {e:#}");
     }
     let entry = registry::claim(&plan.run)?;
     let run = &plan.run;
+    if recording {
+        let metadata = metadata(&plan);
+        output::write_json(&plan.registry_file(RECORDER_METADATA), &metadata)?;
+    }
     println!(
         "eddy up: run {run}: {} / {}, {}; `eddy status --run {run}`, `eddy down --run {run}`",
         plan.mission.scenario.name,
@@ -113,6 +131,11 @@ pub fn run(args: &UpArgs) -> Result<(), Failure> {
                 plan.out.display()
             );
             return Err(Failure::process(anyhow!("run {run}: {why}")));
+        }
+    }
+    if recording {
+        if let Err(e) = record::merge_report(&plan.out.join("run.json"), &plan.registry_file(RECORDER_REPORT)) {
+            eprintln!("eddy up: warning: the recorder's counts are not in run.json: {e:#}");
         }
     }
     let results = MissionLog::read_stack(&plan.out, &plan.mission.scenario, plan.mission.controller.name())
@@ -169,7 +192,8 @@ fn salvage(plan: &Plan, outcome: &Outcome, why: &str) -> anyhow::Result<usize> {
 
 /// The launch file with the flags applied.
 fn plan(args: &UpArgs) -> Result<Plan, Failure> {
-    let launch = read_launch(args.launch.as_deref())?;
+    let mut launch = read_launch(args.launch.as_deref())?;
+    launch.run.record = args.record.unwrap_or(launch.run.record);
     let scenario_arg = args.scenario.clone().unwrap_or_else(|| launch.run.scenario.clone());
     let duration = args.duration.or(launch.run.duration_s);
     let scenario = load_scenario(&scenario_arg, duration)?;
@@ -182,16 +206,47 @@ fn plan(args: &UpArgs) -> Result<Plan, Failure> {
     let swaps = SwapPlan { at, ..launch.swap.clone() };
     let mission = MissionConfig::new(scenario, controller);
     swaps.check(mission.plant.ts).map_err(|e| Failure::usage(anyhow!("--swap-at / [swap]: {e}")))?;
-    Ok(Plan { run, exe, launch, scenario_arg, mission, mode, duration, out, swaps })
+    let launch_path = args.launch.clone();
+    Ok(Plan { run, exe, launch, launch_path, scenario_arg, mission, mode, duration, out, swaps })
 }
 
 fn read_launch(path: Option<&Path>) -> Result<Launch, Failure> {
-    let Some(path) = path else {
-        return Launch::parse(launch::DEFAULT).map_err(|e| Failure::usage(anyhow!("the built-in launch file: {e}")));
+    let (text, name) = launch_text(path)?;
+    Launch::parse(&text).map_err(|e| Failure::usage(anyhow!("{name}: {e}")))
+}
+
+/// The launch file's text, and how to name it.
+fn launch_text(path: Option<&Path>) -> Result<(String, String), Failure> {
+    let Some(path) = path else { return Ok((launch::DEFAULT.to_owned(), "the built-in launch file".to_owned())) };
+    let name = format!("--launch {}", path.display());
+    let text = std::fs::read_to_string(path).map_err(|e| Failure::usage(anyhow!("{name}: {e}")))?;
+    Ok((text, name))
+}
+
+/// The recording's metadata: the run, its settings, the launch file and the command line.
+fn metadata(plan: &Plan) -> eddy_flight::Metadata {
+    let launch = launch_text(plan.launch_path.as_deref()).map_or_else(|e| e.to_string(), |(text, _)| text);
+    let about = flight::About {
+        verb: "eddy up",
+        run: plan.run.as_str(),
+        scenario_arg: &plan.scenario_arg,
+        mission: &plan.mission,
+        mode: plan.mode.name(),
+        launch: Some(&launch),
     };
-    let text =
-        std::fs::read_to_string(path).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))?;
-    Launch::parse(&text).map_err(|e| Failure::usage(anyhow!("--launch {}: {e}", path.display())))
+    let mut records = flight::metadata(&about);
+    let command: Vec<String> = std::env::args().collect();
+    records.entry("run".into()).or_default().insert("command".into(), command.join(" "));
+    records
+}
+
+/// Refuses an output directory this user cannot write into (the recorder would fail at its
+/// start, after the stack is up).
+fn check_writable(dir: &Path) -> Result<(), Failure> {
+    let probe = dir.join(".eddy-write-probe");
+    std::fs::write(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe))
+        .map_err(|e| Failure::output_dir(anyhow!("--out {}: cannot write into it: {e}", dir.display())))
 }
 
 /// `out/up-<run>`, or `out/<run>` for a name that starts with `up-` already (a generated one).

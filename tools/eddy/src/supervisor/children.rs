@@ -21,7 +21,7 @@ use eddy_stack::swap::ObserverKind;
 
 use super::control::ProcessStatus;
 use super::launch::{ProcessSpec, Restart, Role};
-use super::{Ending, Plan};
+use super::{Ending, Plan, RECORDER_METADATA, RECORDER_REPORT};
 
 /// How long the simulator gets to flush and write `run.json` after SIGTERM.
 const SIMULATOR_GRACE: Duration = Duration::from_millis(400);
@@ -30,6 +30,9 @@ const SIMULATOR_GRACE: Duration = Duration::from_millis(400);
 const STOP_GRACE: Duration = Duration::from_millis(900);
 /// Reaping interval while stopping.
 const POLL: Duration = Duration::from_millis(5);
+/// How long the recorder gets after the stop began to write what it holds and close
+/// `flight.mcap`.
+const RECORDER_GRACE: Duration = Duration::from_secs(5);
 /// How long an observer replaced in a swap gets to exit after SIGTERM before SIGKILL.
 const RETIRE_GRACE: Duration = Duration::from_secs(1);
 
@@ -88,7 +91,7 @@ impl Children {
     /// Starts every process of `plan`, the simulator last. On an error the ones already
     /// started are left for [`Children::stop`].
     pub fn start(&mut self, plan: &Plan) -> anyhow::Result<()> {
-        for role in Role::ALL.into_iter().filter(|r| plan.launch.spec(*r).enabled) {
+        for role in Role::ALL.into_iter().filter(|r| plan.launch.runs(*r)) {
             let spec = plan.launch.spec(role).clone();
             let mut process = Process {
                 role,
@@ -191,7 +194,8 @@ impl Children {
     }
 
     /// Stops everything, in order: SIGTERM to the simulator (it flushes and writes
-    /// `run.json`), then to the others; SIGKILL to whatever is left after [`STOP_GRACE`].
+    /// `run.json`), then to the others; SIGKILL to whatever is left after [`STOP_GRACE`], the
+    /// recorder after [`RECORDER_GRACE`].
     /// Pending restarts are cancelled. Returns once every child is reaped.
     pub fn stop(&mut self) {
         self.abandon_swap();
@@ -202,7 +206,8 @@ impl Children {
             }
         }
         self.terminate(|r| r == Role::Simulator, start + SIMULATOR_GRACE);
-        self.terminate(|_| true, start + STOP_GRACE);
+        self.terminate(|r| r != Role::Recorder, start + STOP_GRACE);
+        self.terminate(|r| r == Role::Recorder, start + RECORDER_GRACE);
         for p in &mut self.processes {
             if let Some(child) = p.child.as_mut() {
                 let _ = child.kill();
@@ -364,15 +369,20 @@ impl Process {
 /// --wait W`,
 /// the role's own flags (an observer: `--generation G [--kind K]`, a restarted one
 /// `--resume [--resume-file F]`, a swap's new one also `--shadow-cycles N`), then the launch
-/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]`.
+/// file's extra `args`; for the latency tool `<exe> latency --run R --out DIR [--cpu N]`, for
+/// the recorder `<exe> record --run R --out DIR --metadata F --report F [--cpu N]`.
 fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<&Shadow>) -> Command {
     // The supervisor's own binary, even if the file has been replaced (rebuilt) since it
     // started; `ps` shows its path.
     let mut cmd = Command::new("/proc/self/exe");
     cmd.arg0(&plan.exe);
     let (role, spec) = (p.role, &p.spec);
-    if role == Role::Latency {
-        cmd.args(["latency", "--run", plan.run.as_str()]).arg("--out").arg(&plan.out);
+    if role.optional() {
+        cmd.args([role.verb(), "--run", plan.run.as_str()]).arg("--out").arg(&plan.out);
+        if role == Role::Recorder {
+            cmd.arg("--metadata").arg(plan.registry_file(RECORDER_METADATA));
+            cmd.arg("--report").arg(plan.registry_file(RECORDER_REPORT));
+        }
         if let Some(cpu) = spec.cpu {
             cmd.args(["--cpu", &cpu.to_string()]);
         }
@@ -396,7 +406,7 @@ fn command(plan: &Plan, p: &Process, resume_file: Option<&Path>, shadow: Option<
             }
         }
         Role::Observer => observer_flags(&mut cmd, p, resume_file, shadow),
-        Role::Mpc | Role::Latency => {}
+        Role::Mpc | Role::Latency | Role::Recorder => {}
     }
     cmd.args(&spec.args);
     detach(cmd)
@@ -428,7 +438,7 @@ fn observer_flags(cmd: &mut Command, p: &Process, resume_file: Option<&Path>, sh
 /// a restarted or swapped-in observer's `--resume-file` reads it: the run's registry
 /// directory, removed with the run.
 pub fn save_resume(plan: &Plan, e: &Estimate, at: Option<&Measurement>) -> io::Result<PathBuf> {
-    let path = Path::new(super::registry::ROOT).join(plan.run.as_str()).join("resume.json");
+    let path = plan.registry_file("resume.json");
     std::fs::write(&path, ObserverSnapshot::of(e, at).to_json())?;
     Ok(path)
 }

@@ -11,6 +11,8 @@ use eddy_stack::swap::{SwapPlan, MAX_SHADOW_CYCLES};
 use eddy_stack::{ControllerKind, Scenario};
 use serde::{Deserialize, Deserializer};
 
+use crate::flight::Record;
+
 /// The built-in launch file.
 pub const DEFAULT: &str = include_str!("../../launch/default.toml");
 
@@ -34,6 +36,9 @@ pub struct RunTable {
     #[serde(deserialize_with = "mode")]
     pub mode: ClockMode,
     pub duration_s: Option<f64>,
+    /// What the run records beside its CSV files: `flight.mcap` (the recorder process) or
+    /// nothing.
+    pub record: Record,
 }
 
 impl Default for RunTable {
@@ -43,6 +48,7 @@ impl Default for RunTable {
             controller: ControllerKind::FtesoMpc,
             mode: ClockMode::Lockstep,
             duration_s: None,
+            record: Record::Mcap,
         }
     }
 }
@@ -56,6 +62,8 @@ pub struct Processes {
     pub mpc: ProcessSpec,
     /// The latency tool (`eddy latency`); `enabled = false` runs the stack without it.
     pub latency: ProcessSpec,
+    /// The flight recorder (`eddy record`), run unless `[run] record = "none"`.
+    pub recorder: ProcessSpec,
 }
 
 /// How one process is run.
@@ -106,11 +114,12 @@ pub enum Role {
     Observer,
     Mpc,
     Latency,
+    Recorder,
 }
 
 impl Role {
     /// In start order: the simulator last, since it waits for the others.
-    pub const ALL: [Role; 4] = [Role::Observer, Role::Mpc, Role::Latency, Role::Simulator];
+    pub const ALL: [Role; 5] = [Role::Observer, Role::Mpc, Role::Latency, Role::Recorder, Role::Simulator];
 
     /// The `eddy node` subcommand and the launch table.
     pub fn name(self) -> &'static str {
@@ -119,19 +128,29 @@ impl Role {
             Self::Observer => "observer",
             Self::Mpc => "mpc",
             Self::Latency => "latency",
+            Self::Recorder => "recorder",
+        }
+    }
+
+    /// The `eddy` verb of a listener's process.
+    pub fn verb(self) -> &'static str {
+        match self {
+            Self::Recorder => "record",
+            _ => self.name(),
         }
     }
 
     fn default_restart(self) -> Restart {
         match self {
-            Self::Simulator | Self::Latency => Restart::Never,
+            Self::Simulator | Self::Latency | Self::Recorder => Restart::Never,
             Self::Observer | Self::Mpc => Restart::OnFailure,
         }
     }
 
-    /// Whether the run can go on without this process: only the latency tool, a listener.
+    /// Whether the run can go on without this process: the listeners (the latency tool, the
+    /// recorder).
     pub fn optional(self) -> bool {
-        self == Self::Latency
+        matches!(self, Self::Latency | Self::Recorder)
     }
 }
 
@@ -149,7 +168,13 @@ impl Launch {
             Role::Observer => &self.processes.observer,
             Role::Mpc => &self.processes.mpc,
             Role::Latency => &self.processes.latency,
+            Role::Recorder => &self.processes.recorder,
         }
+    }
+
+    /// Whether the stack runs `role`.
+    pub fn runs(&self, role: Role) -> bool {
+        self.spec(role).enabled && (role != Role::Recorder || self.run.record == Record::Mcap)
     }
 
     /// Checks every value and fills in the roles' default restart policies.
@@ -169,6 +194,7 @@ impl Launch {
             (Role::Observer, &mut p.observer),
             (Role::Mpc, &mut p.mpc),
             (Role::Latency, &mut p.latency),
+            (Role::Recorder, &mut p.recorder),
         ];
         for (role, spec) in roles {
             spec.validate(role, cores).map_err(|e| format!("processes.{}.{e}", role.name()))?;
@@ -183,11 +209,14 @@ impl ProcessSpec {
         if !self.enabled && !role.optional() {
             return Err(format!("enabled = false: the stack cannot run without the {}", role.name()));
         }
+        if !self.enabled && role == Role::Recorder {
+            return Err("enabled = false: say [run] record = \"none\" to run without the recorder".into());
+        }
         if let Some(cpu) = self.cpu.filter(|c| *c >= cores) {
             return Err(format!("cpu = {cpu}: this machine has cores 0 … {}", cores - 1));
         }
-        if role == Role::Latency && self.wait == WaitMode::Spin {
-            return Err("wait = \"spin\": the latency tool always blocks (it is off the cycle's path)".into());
+        if role.optional() && self.wait == WaitMode::Spin {
+            return Err(format!("wait = \"spin\": the {} always blocks (it is off the cycle's path)", role.name()));
         }
         if self.max_restarts > 100 {
             return Err(format!("max_restarts = {}: must be 0 … 100", self.max_restarts));
@@ -198,7 +227,7 @@ impl ProcessSpec {
         if self.backoff_ms > 60_000 {
             return Err(format!("backoff_ms = {}: must be 0 … 60000 ms", self.backoff_ms));
         }
-        if matches!(role, Role::Simulator | Role::Latency) && self.restart == Some(Restart::OnFailure) {
+        if role.default_restart() == Restart::Never && self.restart == Some(Restart::OnFailure) {
             return Err(format!(
                 "restart = \"on-failure\": the {} is never restarted (it records the whole run)",
                 role.name()
@@ -258,6 +287,8 @@ mod tests {
         assert_eq!(default.spec(Role::Mpc).restart, Some(Restart::OnFailure));
         assert_eq!(default.spec(Role::Latency).restart, Some(Restart::Never));
         assert!(Launch::parse("[processes.latency]\nenabled = false\n").is_ok());
+        assert!(default.runs(Role::Recorder));
+        assert!(!Launch::parse("[run]\nrecord = \"none\"\n").unwrap().runs(Role::Recorder));
     }
 
     #[test]
@@ -280,6 +311,9 @@ mod tests {
             ("[processes.latency]\nwait = \"spin\"\n", "processes.latency.wait"),
             ("[processes.simulator]\nrestart = \"on-failure\"\n", "processes.simulator.restart"),
             ("[processes.latency]\nrestart = \"on-failure\"\n", "processes.latency.restart"),
+            ("[processes.recorder]\nrestart = \"on-failure\"\n", "processes.recorder.restart"),
+            ("[processes.recorder]\nenabled = false\n", "processes.recorder.enabled"),
+            ("[run]\nrecord = \"bag\"\n", "record = \"bag\""),
             ("[processes.mpc]\nenabled = false\n", "processes.mpc.enabled"),
             ("[run]\nscenario = \"gulf\"\n", "run.scenario"),
             ("[swap]\nat = [\"10:kalman\"]\n", "in [swap]"),

@@ -28,6 +28,11 @@ use control::{Call, Request, Status};
 use launch::{Launch, Role};
 use swap::{Swaps, Watch};
 
+/// The recorder's metadata (written by `eddy up`) and its report (read back into `run.json`),
+/// in the run's registry directory.
+pub const RECORDER_METADATA: &str = "recorder-metadata.json";
+pub const RECORDER_REPORT: &str = "recorder-report.json";
+
 /// How often the supervisor reaps, counts cycles and answers requests.
 const POLL: Duration = Duration::from_millis(5);
 
@@ -37,6 +42,8 @@ pub struct Plan {
     /// The path of the `eddy` binary, which the children run (as `/proc/self/exe`).
     pub exe: PathBuf,
     pub launch: Launch,
+    /// `--launch`, if given (the built-in file otherwise).
+    pub launch_path: Option<PathBuf>,
     /// `--scenario` as the children get it: a built-in name or a file path.
     pub scenario_arg: String,
     /// The mission the children fly (the scenario with the duration applied).
@@ -50,9 +57,15 @@ pub struct Plan {
 
 impl Plan {
     /// The measurement subscribers the simulator waits for before its first cycle: the
-    /// observer, the MPC, this supervisor (it counts the cycles) and the latency tool.
+    /// observer, the MPC, this supervisor (it counts the cycles), the latency tool and the
+    /// recorder.
     pub fn measurement_subscribers(&self) -> usize {
-        3 + usize::from(self.launch.spec(Role::Latency).enabled)
+        3 + usize::from(self.launch.runs(Role::Latency)) + usize::from(self.launch.runs(Role::Recorder))
+    }
+
+    /// A file of the run's registry directory (removed with the run).
+    pub fn registry_file(&self, name: &str) -> PathBuf {
+        std::path::Path::new(registry::ROOT).join(self.run.as_str()).join(name)
     }
 
     /// The first cycles of the scripted swaps, where a lockstep simulator waits for the new
@@ -90,9 +103,8 @@ pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
     }
     remove_run_files(&plan.run)?; // what an earlier run of this name left behind
     let transport = Transport::new(&plan.run)?;
-    // Every process opens the services with these settings too: 3 publishers (two observers
-    // in a hand-over and a dead one not yet cleaned), 5 subscribers (observer, MPC, this
-    // supervisor, the latency tool and a restarted process's spare).
+    // Every process opens the services with these settings too (see StackSettings: the
+    // publishers and subscribers of a run, with spares for a hand-over and a restart).
     let settings = StackSettings::default();
     let mut supervisor = Supervisor {
         plan,
