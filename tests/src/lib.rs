@@ -201,11 +201,20 @@ impl Drop for Run {
     }
 }
 
-/// Whether process `pid` exists and is not a zombie.
+/// Whether process `pid` exists and any of its threads is not a zombie. The thread-group
+/// leader turns zombie as soon as it exits, while the process's other threads may still be
+/// exiting (a niced thread on a loaded machine waits its turn to run its exit); the process's
+/// files, and with them the lock of its iceoryx2 node, are closed only when the last thread is
+/// gone, so until then the node is alive (issue 20: the recorder's writer thread).
 pub fn alive(pid: i32) -> bool {
-    // The state follows the command name in parentheses, which may itself hold spaces.
-    fs::read_to_string(format!("/proc/{pid}/stat"))
-        .is_ok_and(|stat| stat.rsplit_once(')').is_some_and(|(_, rest)| !rest.trim_start().starts_with('Z')))
+    let Ok(tasks) = fs::read_dir(format!("/proc/{pid}/task")) else { return false };
+    tasks.flatten().any(|task| fs::read_to_string(task.path().join("stat")).is_ok_and(|stat| !zombie(&stat)))
+}
+
+/// Whether a `/proc/.../stat` line is of a zombie (or dead) task. The state follows the
+/// command name in parentheses, which may itself hold spaces.
+fn zombie(stat: &str) -> bool {
+    stat.rsplit_once(')').is_none_or(|(_, rest)| matches!(rest.trim_start().chars().next(), Some('Z' | 'X')))
 }
 
 /// Sends `signal` to `pid`.

@@ -37,7 +37,7 @@ fn twenty_sigkilled_runs_leave_nothing_once_the_next_has_started() {
             files.len()
         );
         let children = child_pids(&status);
-        assert_eq!(children.len(), 4, "run {i}: {status}");
+        assert_eq!(children.len(), 5, "run {i}: {status}"); // observer, mpc, latency tool, recorder, simulator
         sigkill_stack(&mut up, &children);
         assert!(!run.files().is_empty(), "run {i}: a SIGKILLed run leaves its files to the next");
     }

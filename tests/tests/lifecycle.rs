@@ -22,7 +22,7 @@ fn sigint_stops_every_child_within_a_second_and_leaves_complete_rows() {
     let mut up = start_paced(&run, &["--duration", "200"]);
     let status = run.wait_for_cycle(40, Duration::from_secs(90));
     let children = child_pids(&status);
-    assert_eq!(children.len(), 4, "{status}"); // observer, mpc, latency tool, simulator
+    assert_eq!(children.len(), 5, "{status}"); // observer, mpc, latency tool, recorder, simulator
     signal(up.id() as i32, libc::SIGINT);
     let gone = wait_gone(&children, Duration::from_secs(5)).expect("children still alive 5 s after SIGINT");
     assert!(gone <= Duration::from_secs(1), "the children took {gone:?} to exit");
@@ -61,7 +61,7 @@ fn status_and_down_talk_to_a_running_lockstep_run() {
     assert_eq!(status["cycles_max"], 20_000);
     assert_eq!(status["supervisor_pid"], up.id());
     let children = child_pids(&status);
-    assert_eq!(children.len(), 4, "{status}"); // observer, mpc, latency tool, simulator
+    assert_eq!(children.len(), 5, "{status}"); // observer, mpc, latency tool, recorder, simulator
     assert!(children.iter().all(|p| alive(*p)));
     let text = run.eddy("status", &[]);
     let text = String::from_utf8_lossy(&text.stdout);
