@@ -113,6 +113,31 @@ fn a_mission_is_read_by_an_independent_reader() {
 }
 
 #[test]
+fn an_export_of_an_older_run_is_read_by_an_independent_reader() {
+    let Some(python) = python() else { return };
+    let run = Run::new();
+    let out = run.out();
+    let status = Command::new(eddy())
+        .args(["mission", "--duration", "60", "--quiet", "--record", "none", "--out"])
+        .arg(&out)
+        .status()
+        .expect("running eddy mission");
+    assert!(status.success());
+    assert!(!out.join("flight.mcap").exists());
+    let export = Command::new(eddy()).arg("export").arg(&out).output().expect("running eddy export");
+    assert_eq!(export.status.code(), Some(2), "--mcap is required");
+    let export = Command::new(eddy()).arg("export").arg(&out).arg("--mcap").output().expect("running eddy export");
+    assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
+    let read = read(python, &out.join("flight.mcap"), Some(&out.join("timeseries.csv")));
+    assert_readable(&read, &TOPICS, 1200, &["run", "export", "clock", "run_json"]);
+    for topic in SAMPLES {
+        assert_eq!(messages(&read, topic), 1200, "{topic}: {read}");
+    }
+    let again = Command::new(eddy()).arg("export").arg(&out).arg("--mcap").output().expect("running eddy export");
+    assert_eq!(again.status.code(), Some(3), "an existing flight.mcap is kept without --force");
+}
+
+#[test]
 fn a_full_disk_is_refused_before_the_run() {
     let run = Run::new();
     let small = run.dir.join("small");

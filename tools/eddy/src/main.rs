@@ -35,6 +35,8 @@ enum Command {
     SwapObserver(command::swap_observer::SwapObserverArgs),
     Latency(command::latency::LatencyArgs),
     Record(command::record::RecordArgs),
+    Export(command::export::ExportArgs),
+    Replay(command::replay::ReplayArgs),
     Clean(command::clean::CleanArgs),
     #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::help())]
     Node(command::node::Node),
@@ -60,6 +62,8 @@ fn main() -> ExitCode {
         Command::SwapObserver(args) => command::swap_observer::run(args),
         Command::Latency(args) => command::latency::run(args),
         Command::Record(args) => command::record::run(args),
+        Command::Export(args) => command::export::run(args),
+        Command::Replay(args) => command::replay::run(args),
         Command::Clean(args) => command::clean::run(args),
         Command::Node(_) => unreachable!("dispatched above"),
     };

@@ -20,9 +20,11 @@
 //! ```
 
 pub mod events;
+pub mod export;
 mod follow;
 pub mod json;
 mod reader;
+pub mod replay;
 mod writer;
 
 pub use events::{Event, EventKind, Events};

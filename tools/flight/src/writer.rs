@@ -152,8 +152,9 @@ pub struct FlightFile<W: Write + Seek> {
 }
 
 impl<W: Write + Seek> FlightFile<W> {
-    /// Starts the file: header, schemas, channels, then `metadata` (and a `clock` record that
-    /// says what the two timestamps are).
+    /// Starts the file: header, schemas, channels, then `metadata` (and, unless it has one, a
+    /// `clock` record that says what the two timestamps are: the stages' monotonic stamps and the
+    /// simulated time).
     pub fn new(w: W, metadata: &Metadata) -> mcap::McapResult<Self> {
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
@@ -168,7 +169,7 @@ impl<W: Write + Seek> FlightFile<W> {
             channels[topic.index()] = mcap.add_channel(schema_id, topic.name(), "json", &BTreeMap::new())?;
         }
         let mut records = metadata.clone();
-        records.insert("clock".into(), clock());
+        records.entry("clock".into()).or_insert_with(clock);
         for (name, metadata) in records {
             mcap.write_metadata(&McapMetadata { name, metadata })?;
         }

@@ -6,12 +6,11 @@ use std::collections::BTreeMap;
 use std::io::Write as _;
 use std::time::{Duration, Instant};
 
-use eddy_model::kinematics::eta_dot;
 use eddy_runtime::service::{Screen, Service, Wake};
 use eddy_runtime::{Fault, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Estimate, Measurement};
+use eddy_stack::stage::controller::measured_state;
 use eddy_stack::stage::ControllerStage;
-use nalgebra::Vector6;
 
 /// The inputs the MPC refused.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -199,14 +198,6 @@ impl Service for Mpc {
             let _ = std::io::stderr().write_all(format!("{line}\n").as_bytes());
         }
     }
-}
-
-/// The fallback estimate: the measured state with d̂ = 0.
-fn measured_state(m: &Measurement, generation: u32) -> Estimate {
-    let x2 = eta_dot(&Vector6::from(m.eta), &Vector6::from(m.nu));
-    let mut e = Estimate { z1: m.eta, z2: x2.into(), ..Estimate::default() };
-    e.header.generation = generation;
-    e
 }
 
 #[cfg(test)]

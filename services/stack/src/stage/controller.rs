@@ -2,7 +2,7 @@
 
 use eddy_guidance::{Guidance, PathPosition};
 use eddy_model::dynamics::body_current;
-use eddy_model::kinematics::{nu_from_eta_dot, Attitude};
+use eddy_model::kinematics::{eta_dot, nu_from_eta_dot, Attitude};
 use eddy_model::{Actuators, State};
 use eddy_mpc::{CurrentEstimator, Mpc, MpcInput, MpcOutput, MpcStatus, RefPoint};
 use eddy_shared_types::{self as st, Command, Estimate, Header, Measurement};
@@ -130,6 +130,15 @@ impl ControllerStage {
         };
         Decision { command, output, here }
     }
+}
+
+/// The MPC's fallback estimate when the observer's is missing: the measured state with d̂ = 0,
+/// under `generation` (the MPC service's, and `eddy replay`'s of a flagged command).
+pub fn measured_state(m: &Measurement, generation: u32) -> Estimate {
+    let x2 = eta_dot(&Vector6::from(m.eta), &Vector6::from(m.nu));
+    let mut e = Estimate { z1: m.eta, z2: x2.into(), ..Estimate::default() };
+    e.header.generation = generation;
+    e
 }
 
 /// The MPC restarts cold: no state is carried over (its warm start rebuilds within cycles).

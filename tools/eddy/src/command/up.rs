@@ -86,6 +86,10 @@ pub struct UpArgs {
     /// Overwrite results already in --out
     #[arg(long)]
     force: bool,
+    /// No progress line (it is drawn only when stderr is a terminal: simulated time against
+    /// the limit, cycles per second, time left)
+    #[arg(long)]
+    quiet: bool,
 }
 
 fn run_name(s: &str) -> Result<RunName, String> {
@@ -207,7 +211,8 @@ fn plan(args: &UpArgs) -> Result<Plan, Failure> {
     let mission = MissionConfig::new(scenario, controller);
     swaps.check(mission.plant.ts).map_err(|e| Failure::usage(anyhow!("--swap-at / [swap]: {e}")))?;
     let launch_path = args.launch.clone();
-    Ok(Plan { run, exe, launch, launch_path, scenario_arg, mission, mode, duration, out, swaps })
+    let progress = !args.quiet;
+    Ok(Plan { run, exe, launch, launch_path, scenario_arg, mission, mode, duration, out, swaps, progress })
 }
 
 fn read_launch(path: Option<&Path>) -> Result<Launch, Failure> {

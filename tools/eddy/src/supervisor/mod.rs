@@ -6,6 +6,7 @@
 pub mod children;
 pub mod control;
 pub mod launch;
+mod progress;
 pub mod registry;
 pub mod swap;
 
@@ -53,6 +54,8 @@ pub struct Plan {
     pub out: PathBuf,
     /// Scripted observer swaps, and the shadow cycles of every swap.
     pub swaps: SwapPlan,
+    /// Draw the progress line on stderr (`eddy up` without --quiet; drawn only on a terminal).
+    pub progress: bool,
 }
 
 impl Plan {
@@ -117,6 +120,7 @@ pub fn run(plan: &Plan, entry: &registry::Entry) -> anyhow::Result<Outcome> {
         calls: control::serve(entry.listener.try_clone()?),
         children: Children::default(),
         started: Instant::now(),
+        progress: progress::Progress::new(plan),
     };
     let ending = match supervisor.children.start(plan) {
         Ok(()) => supervisor.supervise(&shutdown),
@@ -141,6 +145,7 @@ struct Supervisor<'a> {
     calls: Receiver<Call>,
     children: Children,
     started: Instant,
+    progress: progress::Progress,
 }
 
 impl Supervisor<'_> {
@@ -160,6 +165,7 @@ impl Supervisor<'_> {
                 return ending;
             }
             self.swaps.poll(self.plan, &mut self.children, &self.watch);
+            self.progress.update(self.watch.cycle);
             let calls: Vec<Call> = self.calls.try_iter().collect();
             for (request, reply) in calls {
                 // A client that gave up waiting is no concern of the run.
@@ -206,7 +212,8 @@ impl Supervisor<'_> {
     /// Stops the children, then releases the run's ports and services; from now on the
     /// control socket answers that the run is shutting down.
     fn stop(self, ending: Ending) -> Outcome {
-        let Self { mut children, calls, measurements, estimates, services, transport, .. } = self;
+        let Self { mut children, calls, measurements, estimates, services, transport, progress, .. } = self;
+        progress.finish();
         drop(calls);
         children.stop();
         drop((measurements, estimates, services, transport));
