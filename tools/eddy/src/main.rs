@@ -37,6 +37,7 @@ enum Command {
     Record(command::record::RecordArgs),
     Export(command::export::ExportArgs),
     Replay(command::replay::ReplayArgs),
+    Top(command::top::TopArgs),
     Clean(command::clean::CleanArgs),
     #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::help())]
     Node(command::node::Node),
@@ -64,6 +65,7 @@ fn main() -> ExitCode {
         Command::Record(args) => command::record::run(args),
         Command::Export(args) => command::export::run(args),
         Command::Replay(args) => command::replay::run(args),
+        Command::Top(args) => command::top::run(args),
         Command::Clean(args) => command::clean::run(args),
         Command::Node(_) => unreachable!("dispatched above"),
     };

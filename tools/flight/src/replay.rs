@@ -210,3 +210,54 @@ pub fn mpc(flight: &Flight, config: &MissionConfig) -> Result<Replay, String> {
     }
     Ok(replay)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use eddy_stack::{ControllerKind, Mission, Scenario};
+
+    /// A short in-process mission's samples, as a recording holds them.
+    fn flown(steps: u64) -> (Flight, MissionConfig) {
+        let mut scenario = Scenario::builtin("vortex").unwrap();
+        scenario.duration_s = steps as f64 * 0.05;
+        let config = MissionConfig::new(scenario, ControllerKind::FtesoMpc);
+        let mut mission = Mission::new(config.clone()).unwrap();
+        let mut flight = Flight::default();
+        while let Some(record) = mission.step() {
+            flight.measurements.push(record.measurement);
+            flight.estimates.push(record.estimate);
+            flight.commands.push(record.command);
+        }
+        (flight, config)
+    }
+
+    #[test]
+    fn a_replay_on_the_recorded_settings_is_bit_identical_and_a_changed_input_is_found() {
+        let (mut flight, config) = flown(60);
+        assert_eq!(flight.commands.len(), 60);
+        for replay in [observer(&flight, &config).unwrap(), mpc(&flight, &config).unwrap()] {
+            assert!(replay.bit_identical(), "{:?}", replay.first_difference);
+            assert_eq!(replay.compared, 60);
+        }
+        flight.estimates[40].d_hat[1] += 1e-9;
+        let observer = observer(&flight, &config).unwrap();
+        let d = observer.first_difference.expect("the changed estimate differs from the replayed one");
+        assert_eq!((d.seq, d.field.as_str()), (40, "d_hat[1]"));
+        let mpc = mpc(&flight, &config).unwrap();
+        let d = mpc.first_difference.expect("the MPC was fed the changed estimate");
+        assert_eq!(d.seq, 40);
+        assert_eq!(mpc.identical, 40);
+    }
+
+    #[test]
+    fn a_changed_weight_changes_the_commands() {
+        let (flight, config) = flown(40);
+        let mut scenario = config.scenario.clone();
+        scenario.mpc.weights.r0 = [300.0; 3];
+        let changed = MissionConfig::new(scenario, config.controller);
+        let replay = mpc(&flight, &changed).unwrap();
+        assert!(!replay.bit_identical());
+        assert_eq!(replay.rows.len(), 40);
+        assert!(replay.rows.iter().any(|(_, _, a, b)| a != b));
+    }
+}

@@ -15,4 +15,5 @@ pub mod replay;
 pub mod status;
 pub mod swap_observer;
 pub mod sweep;
+pub mod top;
 pub mod up;
