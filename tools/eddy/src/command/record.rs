@@ -18,6 +18,11 @@ use crate::exit::{self, Failure};
 use crate::flight;
 use crate::supervisor::control::{self, Request, Status};
 
+/// The nice value of the thread that receives the samples in a realtime run: off the cycle's
+/// path, so on a loaded machine the stack's processes go first; its inboxes hold 64 samples
+/// per publisher, seconds of a realtime flight. A lockstep run (hundreds of cycles a second,
+/// 64 samples a fraction of a second) keeps it at the default, so no sample is lost.
+const REALTIME_NICE: libc::c_int = 10;
 /// How often the supervisor is asked for its processes' restarts.
 const STATUS_EVERY: Duration = Duration::from_secs(1);
 /// Cycle records kept for the telemetry rows' log times (rows trail the cycles by the
@@ -64,6 +69,7 @@ pub struct RecordArgs {
 pub fn run(args: &RecordArgs) -> Result<(), Failure> {
     let shutdown = Shutdown::install().map_err(anyhow::Error::from)?;
     eddy_runtime::pin(args.cpu).map_err(|e| Failure::usage(e.into()))?;
+
     let metadata = match &args.metadata {
         Some(path) => read_metadata(path).map_err(Failure::usage)?,
         None => Metadata::new(),
@@ -154,6 +160,8 @@ struct Tap {
     /// The newest measurement's cycle and time, for events found outside the samples.
     now: (u64, f64),
     restarts: BTreeMap<String, u32>,
+    /// Whether this thread has taken [`REALTIME_NICE`].
+    niced: bool,
 }
 
 impl Tap {
@@ -169,6 +177,7 @@ impl Tap {
             row: 0,
             now: (0, 0.0),
             restarts: BTreeMap::new(),
+            niced: false,
         }
     }
 
@@ -197,6 +206,11 @@ impl Tap {
     }
 
     fn cycle(&mut self, c: &Cycle) {
+        if !self.niced && c.has(Cycle::REALTIME) {
+            self.niced = true;
+            // SAFETY: a plain syscall; on Linux it sets this thread's nice value only.
+            unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, REALTIME_NICE) };
+        }
         self.gap(1, c.header.seq);
         let now = monotonic_ns();
         let s = &c.header.stamps;
