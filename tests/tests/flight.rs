@@ -129,7 +129,7 @@ fn an_export_of_an_older_run_is_read_by_an_independent_reader() {
     let export = Command::new(eddy()).arg("export").arg(&out).arg("--mcap").output().expect("running eddy export");
     assert!(export.status.success(), "{}", String::from_utf8_lossy(&export.stderr));
     let read = read(python, &out.join("flight.mcap"), Some(&out.join("timeseries.csv")));
-    assert_readable(&read, &TOPICS, 1200, &["run", "export", "clock", "run_json"]);
+    assert_readable(&read, &TOPICS, 1200, &["run", "export", "clock", "metrics"]);
     for topic in SAMPLES {
         assert_eq!(messages(&read, topic), 1200, "{topic}: {read}");
     }

@@ -21,8 +21,8 @@ use crate::flight::FILE;
 ///                     from its columns: the fields a row does not have (stage stamps,
 ///                     the ESO states, ν_r, solve times) are 0, and the file's `export`
 ///                     metadata record says so
-/// Log and publish times are the simulated time. DIR/run.json, if there, is the metadata
-/// record `run_json`. A row that does not parse is an error naming its line.
+/// Log and publish times are the simulated time. DIR/run.json and DIR/metrics.json, if
+/// there, are the metadata records `run_json` and `metrics`. A row that does not parse is an error naming its line.
 #[derive(Debug, clap::Args)]
 #[command(verbatim_doc_comment, after_long_help = exit::help())]
 pub struct ExportArgs {
@@ -98,7 +98,7 @@ fn export<W: std::io::Write + std::io::Seek>(
 }
 
 /// What the file says of itself: it was exported, from where, by which eddy, and the run's
-/// run.json if there is one.
+/// run.json and metrics.json if they are there.
 fn metadata(dir: &Path) -> Metadata {
     let mut records = Metadata::new();
     records.insert(
@@ -114,8 +114,10 @@ fn metadata(dir: &Path) -> Metadata {
     let clock = "simulated time (ns): an export has no stage stamps";
     records
         .insert("clock".into(), metadata_record([("log_time", clock.to_owned()), ("publish_time", clock.to_owned())]));
-    if let Ok(text) = std::fs::read_to_string(dir.join("run.json")) {
-        records.insert("run_json".into(), metadata_record([("json", text)]));
+    for (file, record) in [("run.json", "run_json"), ("metrics.json", "metrics")] {
+        if let Ok(text) = std::fs::read_to_string(dir.join(file)) {
+            records.insert(record.into(), metadata_record([("json", text)]));
+        }
     }
     records
 }
