@@ -6,3 +6,29 @@
 pub mod link;
 pub mod measure;
 pub mod topology;
+
+use std::path::PathBuf;
+
+/// The `eddy` binary next to the running benchmark's executable (target/release/eddy).
+pub fn eddy() -> anyhow::Result<PathBuf> {
+    let exe = std::env::current_exe()?;
+    let path = exe.parent().ok_or_else(|| anyhow::anyhow!("{} has no directory", exe.display()))?.join("eddy");
+    if !path.exists() {
+        anyhow::bail!("{} not found: build it first with `cargo build --release -p eddy-cli`", path.display());
+    }
+    Ok(path)
+}
+
+/// The median of `v` (the mean of the middle two for an even count); NaN for none.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}

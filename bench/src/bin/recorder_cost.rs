@@ -18,6 +18,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Parser;
+use eddy_bench::{eddy, median};
 use serde_json::Value;
 
 /// Time `eddy up` with and without the flight recorder, alternating.
@@ -37,15 +38,6 @@ struct Args {
     /// Scratch directory for the runs' results
     #[arg(long, default_value = "out/bench/recorder_cost")]
     out: PathBuf,
-}
-
-fn eddy() -> anyhow::Result<PathBuf> {
-    let exe = std::env::current_exe()?;
-    let path = exe.parent().context("no directory")?.join("eddy");
-    if !path.exists() {
-        bail!("{} not found: build it first with `cargo build --release -p eddy-cli`", path.display());
-    }
-    Ok(path)
 }
 
 /// One run's figures.
@@ -76,16 +68,6 @@ fn up(args: &Args, mode: &str, seconds: f64, record: &str, dir: &Path) -> anyhow
         cycle_p99_us: latency["stages"]["cycle"]["p99_us"].as_f64().unwrap_or(f64::NAN),
         mcap_bytes: fs::metadata(dir.join("flight.mcap")).map_or(0, |m| m.len()),
     })
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
 }
 
 fn main() -> anyhow::Result<()> {

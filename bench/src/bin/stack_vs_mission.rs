@@ -21,6 +21,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 use clap::Parser;
+use eddy_bench::eddy;
 
 /// Time a lockstep mission through the stack against the same mission in one process.
 #[derive(Parser)]
@@ -38,15 +39,6 @@ struct Args {
     /// Scratch directory for the runs' results
     #[arg(long, default_value = "out/bench/stack_vs_mission")]
     out: PathBuf,
-}
-
-fn eddy() -> anyhow::Result<PathBuf> {
-    let exe = std::env::current_exe()?;
-    let path = exe.parent().context("no directory")?.join("eddy");
-    if !path.exists() {
-        bail!("{} not found: build it first with `cargo build --release -p eddy-cli`", path.display());
-    }
-    Ok(path)
 }
 
 /// Runs `eddy <verb> ... --out dir --force` and returns its wall time (s).

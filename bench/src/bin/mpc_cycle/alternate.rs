@@ -12,6 +12,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 
 use anyhow::{bail, Context};
+use eddy_bench::median;
 use serde::Serialize;
 
 use crate::{write_json, Args, ModeStats};
@@ -56,16 +57,6 @@ struct Report {
     blocks: Vec<Block>,
     median_of_block_ratios: Figures,
     pooled_ratio: Figures,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
 }
 
 /// One run of the `mpc_cycle` at `exe` on `scenario` with `flag`: its default variant.
