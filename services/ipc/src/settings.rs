@@ -38,7 +38,7 @@ impl Default for StackSettings {
     fn default() -> Self {
         Self {
             max_publishers: 3,
-            max_subscribers: 5,
+            max_subscribers: 8,
             subscriber_buffer_size: 4,
             max_subscriber_buffer_size: LISTENER_BUFFER,
             history_size: 0,

@@ -3,6 +3,7 @@
 
 mod command;
 mod exit;
+mod flight;
 mod output;
 mod parse;
 mod plot;
@@ -33,6 +34,10 @@ enum Command {
     Down(command::down::DownArgs),
     SwapObserver(command::swap_observer::SwapObserverArgs),
     Latency(command::latency::LatencyArgs),
+    Record(command::record::RecordArgs),
+    Export(command::export::ExportArgs),
+    Replay(command::replay::ReplayArgs),
+    Top(command::top::TopArgs),
     Clean(command::clean::CleanArgs),
     #[command(subcommand, hide = true, after_long_help = eddy_runtime::exit::help())]
     Node(command::node::Node),
@@ -57,6 +62,10 @@ fn main() -> ExitCode {
         Command::Down(args) => command::down::run(args),
         Command::SwapObserver(args) => command::swap_observer::run(args),
         Command::Latency(args) => command::latency::run(args),
+        Command::Record(args) => command::record::run(args),
+        Command::Export(args) => command::export::run(args),
+        Command::Replay(args) => command::replay::run(args),
+        Command::Top(args) => command::top::run(args),
         Command::Clean(args) => command::clean::run(args),
         Command::Node(_) => unreachable!("dispatched above"),
     };
