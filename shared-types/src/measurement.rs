@@ -2,13 +2,15 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::validate::{check_flags, check_values, SampleError, ACTUATOR_BOUNDS, BODY_VELOCITY_BOUNDS, POSE_BOUNDS};
+use crate::validate::{
+    check_flags, check_values, SampleError, ACTUATOR_BOUNDS, BODY_VELOCITY_BOUNDS, POSE_BOUNDS, SIM_TIME_S,
+};
 use crate::{header_accessors, Header, Sample};
 
 /// The vehicle state measured by the simulator at cycle `k`.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v4::Measurement")]
+#[type_name("eddy::v5::Measurement")]
 pub struct Measurement {
     pub header: Header,
     /// Pose eta = (x, y, z, phi, theta, psi) in NED: m, m, m (positive
@@ -27,12 +29,33 @@ pub struct Measurement {
     pub flags: u32,
     /// Always 0; keeps the layout free of implicit padding.
     pub reserved: u32,
+    /// Per sensor ([`Measurement::DVL`] … [`Measurement::FIX`]): the time (s) since the
+    /// newest valid reading the values rest on was taken. 0 with ideal sensors.
+    pub sensor_age_s: [f64; 4],
+    /// Bit set of the sensors (`1 << Measurement::DVL`, …) with a new valid reading in this
+    /// period; all four with ideal sensors.
+    pub fresh: u32,
+    /// Bit set of the sensors whose reading of this period was not finite: refused, the values
+    /// rest on the last good one.
+    pub invalid: u32,
+    /// Sensor readings refused as not finite since the start.
+    pub invalid_readings: u64,
 }
 
 impl Measurement {
     /// The simulator is holding/zeroing the actuators because commands from
     /// the MPC are missing.
     pub const FAILSAFE: u32 = 1 << 0;
+    /// Index of the Doppler velocity log in `sensor_age_s` and bit of `fresh`, `invalid`.
+    pub const DVL: usize = 0;
+    /// The attitude and heading reference.
+    pub const AHRS: usize = 1;
+    /// The pressure depth sensor.
+    pub const DEPTH: usize = 2;
+    /// The absolute position fix (USBL, GPS).
+    pub const FIX: usize = 3;
+    /// Every sensor's bit.
+    pub const ALL_SENSORS: u32 = 0b1111;
 }
 
 impl Sample for Measurement {
@@ -46,11 +69,14 @@ impl Sample for Measurement {
         check_values("nu", &self.nu, &BODY_VELOCITY_BOUNDS)?;
         check_values("nu_r", &self.nu_r, &BODY_VELOCITY_BOUNDS)?;
         check_values("actuators", &self.actuators, &ACTUATOR_BOUNDS)?;
-        check_flags("flags", self.flags, Self::FAILSAFE)
+        check_values("sensor_age_s", &self.sensor_age_s, &[SIM_TIME_S; 4])?;
+        check_flags("flags", self.flags, Self::FAILSAFE)?;
+        check_flags("fresh", self.fresh, Self::ALL_SENSORS)?;
+        check_flags("invalid", self.invalid, Self::ALL_SENSORS)
     }
 }
 
-const _: () = assert!(size_of::<Measurement>() == 248 && align_of::<Measurement>() == 8);
+const _: () = assert!(size_of::<Measurement>() == 296 && align_of::<Measurement>() == 8);
 
 #[cfg(test)]
 mod tests {
@@ -67,6 +93,10 @@ mod tests {
             actuators: [80.0, 0.1, -0.2],
             flags: Measurement::FAILSAFE,
             reserved: 0,
+            sensor_age_s: [0.1, 0.0, 0.05, 7.5],
+            fresh: 0b0110,
+            invalid: 0b0001,
+            invalid_readings: 2,
         }
     }
 
@@ -79,7 +109,11 @@ mod tests {
         assert_eq!(offset_of!(Measurement, actuators), 216);
         assert_eq!(offset_of!(Measurement, flags), 240);
         assert_eq!(offset_of!(Measurement, reserved), 244);
-        assert_eq!(size_of::<Measurement>(), 248);
+        assert_eq!(offset_of!(Measurement, sensor_age_s), 248);
+        assert_eq!(offset_of!(Measurement, fresh), 280);
+        assert_eq!(offset_of!(Measurement, invalid), 284);
+        assert_eq!(offset_of!(Measurement, invalid_readings), 288);
+        assert_eq!(size_of::<Measurement>(), 296);
     }
 
     #[test]
@@ -98,6 +132,7 @@ mod tests {
                 ("nu", |m| &mut m.nu),
                 ("nu_r", |m| &mut m.nu_r),
                 ("actuators", |m| &mut m.actuators),
+                ("sensor_age_s", |m| &mut m.sensor_age_s),
             ],
         );
     }
@@ -146,5 +181,10 @@ mod tests {
     fn undefined_flags_are_rejected() {
         let m = Measurement { flags: 1 << 7, ..good() };
         assert!(matches!(m.validate(), Err(SampleError::UnknownFlags { .. })));
+        for m in [Measurement { fresh: 1 << 4, ..good() }, Measurement { invalid: 1 << 5, ..good() }] {
+            assert!(matches!(m.validate(), Err(SampleError::UnknownFlags { .. })), "{m:?}");
+        }
+        let m = Measurement { sensor_age_s: [0.0, -0.1, 0.0, 0.0], ..good() };
+        assert!(matches!(m.validate(), Err(SampleError::OutOfRange { field: "sensor_age_s", index: 1, .. })));
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod controller;
 pub mod metrics;
+pub mod navigation;
 pub mod runner;
 pub mod scenario;
 pub mod settings;

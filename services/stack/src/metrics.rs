@@ -67,6 +67,61 @@ pub struct MetricsSummary {
     pub k_s: f64,
     /// Flight quality on straight legs; absent for a mission too short to have any.
     pub steady: Option<SteadySummary>,
+    /// With a sensor suite: the navigation solution against the truth, and the readings lost.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub navigation: Option<NavigationQuality>,
+}
+
+/// How the navigation solution the controllers were given stood against the truth over a
+/// mission with a sensor suite, and what the sensors lost.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NavigationQuality {
+    /// RMS of the horizontal position error (m).
+    pub position_error_rms_m: f64,
+    pub position_error_max_m: f64,
+    /// RMS of the depth error (m).
+    pub depth_error_rms_m: f64,
+    /// RMS of the heading error (deg).
+    pub heading_error_rms_deg: f64,
+    /// Sensor readings refused as not finite (they never reached the observer).
+    pub invalid_readings: u64,
+    /// DVL pings that gave nothing.
+    pub dvl_dropouts: u64,
+}
+
+/// Running sums of the navigation errors, one sample per control period.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NavigationErrors {
+    steps: u64,
+    sum_xy2: f64,
+    max_xy: f64,
+    sum_z2: f64,
+    sum_psi2: f64,
+}
+
+impl NavigationErrors {
+    /// One period: the true pose and the navigation solution's.
+    pub fn push(&mut self, truth: &[f64; 6], nav: &[f64; 6]) {
+        let xy = (truth[0] - nav[0]).hypot(truth[1] - nav[1]);
+        self.steps += 1;
+        self.sum_xy2 += xy * xy;
+        self.max_xy = self.max_xy.max(xy);
+        self.sum_z2 += (truth[2] - nav[2]).powi(2);
+        self.sum_psi2 += (truth[5] - nav[5]).powi(2);
+    }
+
+    /// The RMS and maximum errors, with the sensors' counts.
+    pub fn summary(&self, invalid_readings: u64, dvl_dropouts: u64) -> NavigationQuality {
+        let n = self.steps.max(1) as f64;
+        NavigationQuality {
+            position_error_rms_m: (self.sum_xy2 / n).sqrt(),
+            position_error_max_m: self.max_xy,
+            depth_error_rms_m: (self.sum_z2 / n).sqrt(),
+            heading_error_rms_deg: (self.sum_psi2 / n).sqrt().to_degrees(),
+            invalid_readings,
+            dvl_dropouts,
+        }
+    }
 }
 
 impl Metrics {
@@ -102,6 +157,7 @@ impl Metrics {
             eta_prop: self.energy.eta_prop,
             k_s: self.energy.k_s,
             steady: self.steadiness.summary(),
+            navigation: None,
         }
     }
 }

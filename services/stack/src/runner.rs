@@ -7,14 +7,16 @@ use eddy_model::{Remus100, Remus100Params, State};
 use eddy_mpc::{CurrentEstimation, CurrentEstimator, FalFeedback, Mpc, MpcConfig, ObserverResponse, PhaseTimes, Work};
 use eddy_observer::{NominalModel, ObserverConfig, ObserverKind};
 use eddy_simulator::{
-    ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, Simulator, Vortex,
+    ConstantCurrent, CurrentField, NoCurrent, Plant, PlantConfig, Sensor, SensorNoise, SensorSuite, Simulator, Vortex,
 };
 use nalgebra::Vector6;
 
 use crate::controller::ControllerKind;
 use crate::metrics::{Metrics, MetricsSummary};
+use crate::navigation::Navigator;
 use crate::scenario::{CurrentSpec, Scenario};
 use crate::stage::controller::VelocitySource;
+use crate::stage::simulator::Navigation;
 use crate::stage::{ControllerStage, ObserverStage, SimulatorStage};
 use crate::swap::{Observers, SwapEvent, SwapPlan};
 use crate::telemetry::TelemetryRow;
@@ -65,15 +67,23 @@ impl MissionConfig {
     }
 
     /// The simulator stage: true plant (the nominal parameters as `[plant]` scales them, the
-    /// actuators of `[actuators]`), sensor, field, and its recorder.
+    /// actuators of `[actuators]`), sensors (with a suite: its navigation filter), field, and
+    /// its recorder.
     pub fn simulator_stage(&self) -> Result<SimulatorStage, MissionError> {
         let s = &self.scenario;
         let start = State { eta: Vector6::from(s.start_eta), nu: Vector6::zeros() };
         let plant = Plant::new(s.plant.apply(&Remus100Params::default()), self.plant.clone(), start);
         let noise = SensorNoise { sigma_eta: s.noise.sigma_eta, sigma_nu: s.noise.sigma_nu, seed: s.noise.seed };
         let nominal = NominalModel::default().model().clone();
+        let navigation = (!s.sensors.is_ideal()).then(|| {
+            let suite = SensorSuite::new(s.sensors.suite(), s.sensors.seed);
+            let max_latency = suite.spec().max_latency();
+            let navigator =
+                Navigator::new(s.navigation.clone(), nominal.clone(), self.plant.ts, &start.eta, max_latency);
+            Navigation::new(suite, navigator)
+        });
         let sim = Simulator::new(plant, Sensor::new(noise), current_field(&s.current), nominal);
-        Ok(SimulatorStage::new(sim, self.guidance()?, Metrics::new(s.energy, self.plant.ts)))
+        Ok(SimulatorStage::new(sim, self.guidance()?, Metrics::new(s.energy, self.plant.ts), navigation))
     }
 
     /// The observer stage of generation `generation`.

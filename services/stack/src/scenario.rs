@@ -15,7 +15,10 @@ use eddy_mpc::{CurrentEstimation, MpcConfig};
 use eddy_observer::ObserverConfig;
 use serde::{Deserialize, Deserializer, Serialize};
 
+use eddy_simulator::suite::{AhrsSpec, DepthSpec, DvlSpec, PositionSpec, Profile, SuiteSpec};
+
 use crate::metrics::EnergyConstants;
+use crate::navigation::NavigationSettings;
 use crate::runner::DEFAULT_SPEED;
 use crate::stage::controller::VelocitySource;
 
@@ -62,6 +65,11 @@ pub struct Scenario {
     pub duration_s: f64,
     pub current: CurrentSpec,
     pub noise: NoiseSpec,
+    /// The navigation sensors, `[sensors]`: `profile = "ideal"` (every value exact each period,
+    /// `[noise]` on top) or `"remus100"`, one table per sensor overriding the profile.
+    pub sensors: SensorsSpec,
+    /// The navigation filter between a sensor suite and the controllers, `[navigation]`.
+    pub navigation: NavigationSettings,
     pub energy: EnergyConstants,
     /// The simulated vehicle's parameters apart from the nominal model, `[plant]`: the plant
     /// alone, the observers and the MPC keep the nominal model.
@@ -240,6 +248,102 @@ impl NoiseSpec {
     ];
 }
 
+/// `[sensors]`: a profile's sensor settings, each sensor's table overriding it key by key
+/// (`[sensors.dvl]`, `[sensors.ahrs]`, `[sensors.depth]`, `[sensors.position]`), and the seed.
+/// Settings equal to the ideal profile's are the ideal sensors: no suite, `[noise]` applies.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SensorsSpec {
+    /// The settings the sensor tables start from.
+    pub profile: Profile,
+    /// The suite's random seed (each sensor draws from its own stream of it).
+    pub seed: u64,
+    pub dvl: DvlSpec,
+    pub ahrs: AhrsSpec,
+    pub depth: DepthSpec,
+    pub position: PositionSpec,
+}
+
+impl Default for SensorsSpec {
+    fn default() -> Self {
+        Self::of(Profile::Ideal, 0)
+    }
+}
+
+impl SensorsSpec {
+    /// The keys of `[sensors]` itself, in order.
+    pub const KEYS: &'static [Key] = &[
+        Key::new("profile", "\"ideal\" | \"remus100\": the values the sensor tables start from", "one of those"),
+        Key::new("seed", "the sensors' random seed", "any integer >= 0"),
+    ];
+
+    /// The sensor tables of `[sensors]`.
+    pub const SENSORS: [&'static str; 4] = ["dvl", "ahrs", "depth", "position"];
+
+    /// `profile`'s settings as they are.
+    pub fn of(profile: Profile, seed: u64) -> Self {
+        let SuiteSpec { dvl, ahrs, depth, position } = profile.suite();
+        Self { profile, seed, dvl, ahrs, depth, position }
+    }
+
+    /// The sensors' settings.
+    pub fn suite(&self) -> SuiteSpec {
+        SuiteSpec { dvl: self.dvl.clone(), ahrs: self.ahrs.clone(), depth: self.depth.clone(), position: self.position.clone() }
+    }
+
+    /// True when every sensor is ideal: the measurement is the state (with `[noise]`).
+    pub fn is_ideal(&self) -> bool {
+        self.suite() == Profile::Ideal.suite()
+    }
+}
+
+impl<'de> Deserialize<'de> for SensorsSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut given = toml::Table::deserialize(d)?;
+        let profile = match given.remove("profile") {
+            None => Profile::Ideal,
+            Some(value) => Profile::deserialize(value.clone()).map_err(|_| {
+                D::Error::custom(format!("sensors.profile = {value}: must be one of {}", Profile::NAMES.join(", ")))
+            })?,
+        };
+        let seed = match given.remove("seed") {
+            None => 0,
+            Some(value) => u64::deserialize(value.clone())
+                .map_err(|_| D::Error::custom(format!("sensors.seed = {value}: must be an integer >= 0")))?,
+        };
+        if let Some(key) = given.keys().find(|k| !Self::SENSORS.contains(&k.as_str())) {
+            return Err(D::Error::custom(format!(
+                "sensors.{key}: unknown sensor or key: [sensors] has profile, seed and the tables {}",
+                Self::SENSORS.join(", ")
+            )));
+        }
+        let mut spec = Self::of(profile, seed);
+        fn over<T: Serialize + serde::de::DeserializeOwned>(
+            base: &mut T,
+            name: &str,
+            given: &toml::Table,
+        ) -> Result<(), String> {
+            let Some(value) = given.get(name) else { return Ok(()) };
+            let toml::Value::Table(keys) = value else { return Err(format!("sensors.{name} = {value}: must be a table")) };
+            let mut table = toml::Table::try_from(&*base).map_err(|e| e.to_string())?;
+            table.extend(keys.iter().map(|(k, v)| (k.clone(), v.clone())));
+            *base = T::deserialize(toml::Value::Table(table)).map_err(|e| {
+                let key = keys.iter().find(|(k, _)| T::deserialize(toml::Value::Table(toml::Table::from_iter([((*k).clone(), keys[*k].clone())]))).is_err());
+                match key {
+                    Some((k, v)) => format!("sensors.{name}.{k} = {v}: {}", e.message().trim_end()),
+                    None => format!("sensors.{name}: {}", e.message().trim_end()),
+                }
+            })?;
+            Ok(())
+        }
+        over(&mut spec.dvl, "dvl", &given).map_err(D::Error::custom)?;
+        over(&mut spec.ahrs, "ahrs", &given).map_err(D::Error::custom)?;
+        over(&mut spec.depth, "depth", &given).map_err(D::Error::custom)?;
+        over(&mut spec.position, "position", &given).map_err(D::Error::custom)?;
+        Ok(spec)
+    }
+}
+
 /// The keys of `[energy]` ([`EnergyConstants`]), in order.
 pub const ENERGY_KEYS: &[Key] = &[
     Key::new("eta_prop", "η_prop of Eq. (17)", "greater than 0, at most 1"),
@@ -288,6 +392,8 @@ impl Default for Scenario {
             duration_s: 2500.0,
             current: CurrentSpec::None,
             noise: NoiseSpec::default(),
+            sensors: SensorsSpec::default(),
+            navigation: NavigationSettings::default(),
             energy: EnergyConstants::default(),
             plant: PlantFactors::default(),
             actuators: ActuatorDynamics::default(),
@@ -397,6 +503,11 @@ impl Scenario {
         }
         let over: toml::Table = toml::from_str(fragment).map_err(|e| parse_error(fragment, &e))?;
         let mut table = toml::Table::try_from(self).map_err(|e| ScenarioError::Parse(e.to_string()))?;
+        // A fragment that names a sensor profile starts the sensor tables from it.
+        let new_profile = over.get("sensors").and_then(|s| s.get("profile")).is_some();
+        if let (true, Some(toml::Value::Table(sensors))) = (new_profile, table.get_mut("sensors")) {
+            sensors.retain(|k, _| !SensorsSpec::SENSORS.contains(&k));
+        }
         merge(&mut table, over);
         let s = Self::deserialize(toml::Value::Table(table)).map_err(|e| ScenarioError::Parse(e.message().into()))?;
         s.validate()?;
@@ -418,6 +529,22 @@ impl Scenario {
         let n = &self.noise;
         check("noise", NoiseSpec::KEYS, "sigma_eta", sigma_ok(&n.sigma_eta), n.sigma_eta)?;
         check("noise", NoiseSpec::KEYS, "sigma_nu", sigma_ok(&n.sigma_nu), n.sigma_nu)?;
+        self.sensors.suite().validate().map_err(|(table, e)| ScenarioError::out_of_range(&format!("sensors.{table}"), e))?;
+        if !self.sensors.is_ideal() {
+            let white = n.sigma_eta.iter().chain(&n.sigma_nu).any(|s| *s != 0.0);
+            let profile = Profile::NAMES[self.sensors.profile as usize];
+            let why = "0: [noise] is the ideal sensors' white noise, a sensor suite has its own";
+            if white {
+                let (name, value) =
+                    if n.sigma_eta.iter().any(|s| *s != 0.0) { ("sigma_eta", n.sigma_eta) } else { ("sigma_nu", n.sigma_nu) };
+                return Err(ScenarioError::Invalid {
+                    key: format!("noise.{name}"),
+                    value: format!("{value:?} with sensors.profile = \"{profile}\""),
+                    range: why,
+                });
+            }
+        }
+        self.navigation.validate().map_err(|e| ScenarioError::out_of_range("navigation", e))?;
         let en = &self.energy;
         check("energy", ENERGY_KEYS, "eta_prop", en.eta_prop > 0.0 && en.eta_prop <= 1.0, en.eta_prop)?;
         check("energy", ENERGY_KEYS, "k_s", en.k_s >= 0.0 && en.k_s.is_finite(), en.k_s)?;
@@ -628,9 +755,46 @@ mod tests {
         assert_eq!((s.duration_s, s.plant.damping, &s.mpc.soft), (60.0, 1.2, &want_soft));
         assert_eq!((s.current, s.name.as_str(), s.plant.lift), (base.current.clone(), "vortex", 1.0));
         assert_eq!(base.overlaid("").unwrap(), base);
-        let e = base.overlaid("[sensors]\nprofile = \"remus100\"\n").unwrap_err().to_string();
-        assert!(e.contains("unknown field `sensors`"), "{e}");
+        let s = base.overlaid("[sensors]\nprofile = \"remus100\"\n").unwrap();
+        assert_eq!(s.sensors, SensorsSpec::of(Profile::Remus100, 0));
+        let back = s.overlaid("[sensors]\nprofile = \"ideal\"\n").unwrap();
+        assert_eq!(back, base, "a profile named again starts its tables afresh");
+        let tuned = s.overlaid("[sensors.dvl]\nrate_hz = 2\n").unwrap();
+        assert_eq!((tuned.sensors.dvl.rate_hz, tuned.sensors.dvl.latency_s), (2.0, s.sensors.dvl.latency_s));
         let e = base.overlaid("[plant]\nlift = 0\n").unwrap_err().to_string();
         assert_eq!(e, "plant.lift = 0.0: must be greater than 0, at most 5");
+    }
+
+    #[test]
+    fn the_sensors_start_from_their_profile_and_bad_ones_are_named() {
+        let s = Scenario::from_toml("[sensors]\nprofile = \"remus100\"\nseed = 4\n[sensors.dvl]\nrate_hz = 2\n").unwrap();
+        let remus = Profile::Remus100.suite();
+        assert_eq!((s.sensors.seed, s.sensors.dvl.rate_hz, s.sensors.dvl.latency_s), (4, 2.0, remus.dvl.latency_s));
+        assert_eq!((&s.sensors.ahrs, &s.sensors.position), (&remus.ahrs, &remus.position));
+        assert!(!s.sensors.is_ideal() && Scenario::default().sensors.is_ideal());
+        let tuned = Scenario::from_toml("[sensors.depth]\nsigma_m = 0.1\n").unwrap();
+        assert!(!tuned.sensors.is_ideal(), "an ideal profile with a noisy depth is a suite");
+        let err = |text: &str| Scenario::from_toml(text).unwrap_err().to_string();
+        let cases = [
+            ("[sensors.ahrs]\nsigma_rate_rad_s = -0.1\n", "sensors.ahrs.sigma_rate_rad_s = -0.1: must be 0 to 100, finite"),
+            ("[sensors.dvl]\nrate_hz = 0\n", "sensors.dvl.rate_hz = 0.0: must be greater than 0, at most 20 Hz"),
+            ("[sensors.depth]\nrate_hz = 25\n", "sensors.depth.rate_hz = 25.0: must be greater than 0, at most 20 Hz"),
+            ("[sensors.position]\nfix_rate_hz = 0\n", "sensors.position.fix_rate_hz = 0.0"),
+            ("[sensors.ahrs]\nsigma_attitude_rad = [0.1, -1, 0]\n", "sensors.ahrs.sigma_attitude_rad = [0.1, -1.0, 0.0]"),
+            ("[sensors.sonar]\nrate_hz = 1\n", "sensors.sonar: unknown sensor or key"),
+            ("[sensors]\nrate_hz = 1\n", "sensors.rate_hz: unknown sensor or key"),
+            ("[sensors.dvl]\nrate = 1\n", "sensors.dvl.rate = 1: unknown field `rate`"),
+            ("[sensors]\nprofile = \"remus600\"\n", "sensors.profile = \"remus600\": must be one of ideal, remus100"),
+            ("[sensors.position]\nfix = \"lbl\"\n", "sensors.position.fix = \"lbl\": unknown variant `lbl`"),
+            ("[navigation]\nvelocity_gain = 0\n", "navigation.velocity_gain = 0.0: must be greater than 0, at most 1"),
+            ("[navigation]\nfix_gain = 1.5\n", "navigation.fix_gain = 1.5"),
+        ];
+        for (text, want) in cases {
+            let e = err(text);
+            assert!(e.contains(want), "{text}: {e}");
+        }
+        let e = err("[sensors]\nprofile = \"remus100\"\n[noise]\nsigma_eta = [0.1, 0.1, 0.1, 0, 0, 0]\n");
+        assert!(e.starts_with("noise.sigma_eta = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0] with sensors.profile = \"remus100\""), "{e}");
+        assert!(Scenario::from_toml("[sensors]\nprofile = \"ideal\"\n[noise]\nsigma_eta = [0.1, 0, 0, 0, 0, 0]\n").is_ok());
     }
 }

@@ -22,14 +22,22 @@ use eddy_observer::ObserverConfig;
 
 use crate::controller::ControllerKind;
 use crate::runner::MissionConfig;
-use crate::scenario::{ControllerSettings, CurrentSpec, NoiseSpec, Scenario, ENERGY_KEYS};
+use crate::navigation::NavigationSettings;
+use crate::scenario::{ControllerSettings, CurrentSpec, NoiseSpec, Scenario, SensorsSpec, ENERGY_KEYS};
+use eddy_simulator::suite::{AhrsSpec, DepthSpec, DvlSpec, PositionSpec};
 
 /// The tables of a scenario file in the order they are shown: the dotted path (`""`: the top
 /// level, the mission) and the key table of the struct it deserializes into.
-pub const TABLES: [(&str, &[Key]); 13] = [
+pub const TABLES: [(&str, &[Key]); 19] = [
     ("", Scenario::KEYS),
     ("current", CurrentSpec::KEYS),
     ("noise", NoiseSpec::KEYS),
+    ("sensors", SensorsSpec::KEYS),
+    ("sensors.dvl", DvlSpec::KEYS),
+    ("sensors.ahrs", AhrsSpec::KEYS),
+    ("sensors.depth", DepthSpec::KEYS),
+    ("sensors.position", PositionSpec::KEYS),
+    ("navigation", NavigationSettings::KEYS),
     ("energy", ENERGY_KEYS),
     ("plant", PlantFactors::KEYS),
     ("actuators", ActuatorDynamics::KEYS),
@@ -119,8 +127,9 @@ mod tests {
     fn the_output_parses_back_into_the_same_settings() {
         let paper = Scenario::from_toml("[mpc]\npreset = \"paper\"\n[observer]\nd_hat_lowpass_tau = 0\n").unwrap();
         let example = Scenario::from_toml(include_str!("../scenarios/example.toml")).unwrap();
+        let remus = Scenario::from_toml("[sensors]\nprofile = \"remus100\"\nseed = 3\n[sensors.dvl]\nrate_hz = 4\n").unwrap();
         let mut scenarios: Vec<_> = Scenario::BUILTIN.iter().map(|n| Scenario::builtin(n).unwrap()).collect();
-        scenarios.extend([Scenario::default(), paper, example]);
+        scenarios.extend([Scenario::default(), paper, example, remus]);
         for s in &scenarios {
             for c in controllers() {
                 let shown = effective(s, c);

@@ -6,10 +6,12 @@ use eddy_model::kinematics::Attitude;
 use eddy_model::{ActuatorLimits, Actuators};
 use eddy_shared_types::validate::{FIN_MAX_RAD, THRUST_MAX_N};
 use eddy_shared_types::{Command, Header, Measurement};
-use eddy_simulator::{Simulator, Truth};
+use eddy_simulator::suite::SensedTruth;
+use eddy_simulator::{SensorSuite, Simulator, Truth};
 use nalgebra::Vector2;
 
-use crate::metrics::{MetricSample, Metrics, MetricsSummary};
+use crate::metrics::{MetricSample, Metrics, MetricsSummary, NavigationErrors};
+use crate::navigation::Navigator;
 use crate::steady::SteadySample;
 use crate::telemetry::TelemetryRow;
 
@@ -27,12 +29,30 @@ pub struct SimulatorStage {
     /// recorder knows the active segment without being told.
     guidance: Guidance,
     metrics: Metrics,
+    /// The navigation sensors and the filter that turns their readings into the measurement;
+    /// none with ideal sensors (the state itself, with the simulator's white noise).
+    navigation: Option<Navigation>,
     pending: Option<(Measurement, Truth)>,
 }
 
+/// A sensor suite, its navigation filter and the filter's errors.
+pub struct Navigation {
+    suite: SensorSuite,
+    navigator: Navigator,
+    errors: NavigationErrors,
+}
+
+impl Navigation {
+    pub fn new(suite: SensorSuite, navigator: Navigator) -> Self {
+        Self { suite, navigator, errors: NavigationErrors::default() }
+    }
+}
+
 impl SimulatorStage {
-    pub fn new(sim: Simulator, guidance: Guidance, metrics: Metrics) -> Self {
-        Self { sim, guidance, metrics, pending: None }
+    /// With `navigation`, the measurement is its filter's solution from the suite's readings;
+    /// without, the simulator's (ideal, or white noise on every value).
+    pub fn new(sim: Simulator, guidance: Guidance, metrics: Metrics, navigation: Option<Navigation>) -> Self {
+        Self { sim, guidance, metrics, navigation, pending: None }
     }
 
     pub fn step_count(&self) -> u64 {
@@ -45,22 +65,39 @@ impl SimulatorStage {
     }
 
     pub fn metrics(&self) -> MetricsSummary {
-        self.metrics.summary()
+        let navigation = self.navigation.as_ref().map(|n| {
+            n.errors.summary(n.navigator.invalid_readings(), n.suite.dropouts())
+        });
+        MetricsSummary { navigation, ..self.metrics.summary() }
     }
 
     /// The measurement of cycle k = the step count (draws the sensor noise once per cycle).
     pub fn measure(&mut self) -> Measurement {
-        let m = self.sim.measure();
-        let sample = Measurement {
-            header: Header { seq: self.step_count(), sim_time_s: m.t, ..Header::default() },
-            eta: m.eta.into(),
-            nu: m.nu.into(),
-            nu_r: m.nu_r.into(),
-            actuators: m.actuators.to_array(),
-            flags: 0,
-            reserved: 0,
+        let seq = self.step_count();
+        let header = |t| Header { seq, sim_time_s: t, ..Header::default() };
+        let truth = self.sim.truth();
+        let sample = match self.navigation.as_mut() {
+            None => {
+                let m = self.sim.measure();
+                Measurement {
+                    header: header(m.t),
+                    eta: m.eta.into(),
+                    nu: m.nu.into(),
+                    nu_r: m.nu_r.into(),
+                    actuators: m.actuators.to_array(),
+                    fresh: Measurement::ALL_SENSORS,
+                    ..Measurement::default()
+                }
+            }
+            Some(n) => {
+                let (t, actuators) = (self.sim.plant().time(), self.sim.plant().actuators());
+                let readings = n.suite.sample(&SensedTruth { t, state: &truth.state, current: &truth.current });
+                let m = n.navigator.update(t, &readings, actuators);
+                n.errors.push(&truth.state.eta.into(), &m.eta);
+                Measurement { header: header(t), actuators: actuators.to_array(), ..m }
+            }
         };
-        self.pending = Some((sample, self.sim.truth()));
+        self.pending = Some((sample, truth));
         sample
     }
 
