@@ -30,11 +30,20 @@ pub struct NavigationSettings {
     pub depth_gain: f64,
     /// Share of a position fix's innovation taken into the horizontal position.
     pub fix_gain: f64,
+    /// Time constant (s) over which a fix's correction is worked into the position: a fix
+    /// never steps the position the guidance steers by.
+    pub fix_tau_s: f64,
+    /// Share of a gyro sample's innovation taken into the body rates (propagated by the
+    /// model between samples).
+    pub rate_gain: f64,
+    /// Share of an AHRS attitude's innovation taken into the attitude (propagated by the body
+    /// rates between samples).
+    pub attitude_gain: f64,
 }
 
 impl Default for NavigationSettings {
     fn default() -> Self {
-        Self { velocity_gain: 0.3, current_tau_s: 10.0, depth_gain: 0.2, fix_gain: 0.2 }
+        Self { velocity_gain: 0.05, current_tau_s: 10.0, depth_gain: 0.2, fix_gain: 0.1, fix_tau_s: 30.0, rate_gain: 0.3, attitude_gain: 0.2 }
     }
 }
 
@@ -45,6 +54,9 @@ impl NavigationSettings {
         Key::new("current_tau_s", "s, time constant of the current estimate", "greater than 0, at most 1e4 s"),
         Key::new("depth_gain", "share of a depth innovation taken", "greater than 0, at most 1"),
         Key::new("fix_gain", "share of a position fix's innovation taken", "greater than 0, at most 1"),
+        Key::new("fix_tau_s", "s, time constant a fix's correction is worked in over", "0 (at once) to 1000 s"),
+        Key::new("rate_gain", "share of a gyro innovation taken, 1 = the gyro as it is", "greater than 0, at most 1"),
+        Key::new("attitude_gain", "share of an AHRS attitude innovation taken", "greater than 0, at most 1"),
     ];
 
     pub fn validate(&self) -> Result<(), OutOfRange> {
@@ -53,7 +65,10 @@ impl NavigationSettings {
         let tau = self.current_tau_s;
         check(Self::KEYS, "current_tau_s", tau > 0.0 && tau <= 1e4, tau)?;
         share("depth_gain", self.depth_gain)?;
-        share("fix_gain", self.fix_gain)
+        share("fix_gain", self.fix_gain)?;
+        check(Self::KEYS, "fix_tau_s", (0.0..=1000.0).contains(&self.fix_tau_s), self.fix_tau_s)?;
+        share("rate_gain", self.rate_gain)?;
+        share("attitude_gain", self.attitude_gain)
     }
 }
 
@@ -62,6 +77,9 @@ impl NavigationSettings {
 struct Past {
     t: f64,
     nu_r: Vector3<f64>,
+    rates: Vector3<f64>,
+    attitude: Vector3<f64>,
+    /// The position with the fix corrections still to be worked in.
     position: Vector3<f64>,
 }
 
@@ -74,12 +92,14 @@ pub struct Navigator {
     eta: Vector6<f64>,
     /// Velocity through the water (body frame, m/s).
     nu_r: Vector3<f64>,
-    /// Body rates (rad/s), the newest AHRS sample's.
+    /// Body rates (rad/s).
     rates: Vector3<f64>,
+    /// The part of the fixes' corrections (north, east; m) not yet worked into the position.
+    pending_fix: [f64; 2],
     /// The water's velocity (earth frame, m/s); none before the first ping.
     current: Option<Vector3<f64>>,
-    /// The newest valid AHRS sample's time and attitude.
-    ahrs: Option<(f64, Vector3<f64>)>,
+    /// True once an AHRS sample came.
+    ahrs: bool,
     /// The time of each sensor's newest valid reading.
     taken: [f64; sensor::COUNT],
     history: VecDeque<Past>,
@@ -100,8 +120,9 @@ impl Navigator {
             eta: *start,
             nu_r: Vector3::zeros(),
             rates: Vector3::zeros(),
+            pending_fix: [0.0; 2],
             current: None,
-            ahrs: None,
+            ahrs: false,
             taken: [0.0; sensor::COUNT],
             history: VecDeque::with_capacity(capacity),
             capacity,
@@ -127,13 +148,20 @@ impl Navigator {
         self.last = Some((t, actuators));
         let mut fresh = 0;
         if let Some(a) = readings.ahrs {
-            self.ahrs = Some((a.t, Vector3::from(a.value.attitude)));
-            self.rates = Vector3::from(a.value.rates);
+            let (gyro, attitude) = (Vector3::from(a.value.rates), Vector3::from(a.value.attitude));
+            if self.ahrs {
+                let past = self.at(a.t).map_or((self.rates, self.attitude()), |p| (p.rates, p.attitude));
+                self.rates += self.settings.rate_gain * (gyro - past.0);
+                let attitude = self.attitude() + self.settings.attitude_gain * (attitude - past.1);
+                self.eta.fixed_rows_mut::<3>(3).copy_from(&attitude);
+            } else {
+                // The first sample, taken `t - a.t` ago: brought forward by its rates.
+                self.rates = gyro;
+                let attitude = attitude + euler_rates(attitude[0], attitude[1]) * gyro * (t - a.t);
+                self.eta.fixed_rows_mut::<3>(3).copy_from(&attitude);
+            }
+            self.ahrs = true;
             fresh |= 1 << sensor::AHRS;
-        }
-        if let Some((t_a, attitude)) = self.ahrs {
-            let attitude = attitude + euler_rates(attitude[0], attitude[1]) * self.rates * (t - t_a);
-            self.eta.fixed_rows_mut::<3>(3).copy_from(&attitude);
         }
         if let Some(d) = readings.dvl {
             self.correct_velocity(d);
@@ -145,10 +173,19 @@ impl Navigator {
             fresh |= 1 << sensor::DEPTH;
         }
         if let Some(f) = readings.fix {
-            let past = self.at(f.t).map_or(self.eta.fixed_rows::<3>(0).into(), |p| p.position);
-            self.eta[0] += self.settings.fix_gain * (f.value[0] - past[0]);
-            self.eta[1] += self.settings.fix_gain * (f.value[1] - past[1]);
+            let [n, e] = self.pending_fix;
+            let now = self.eta.fixed_rows::<3>(0) + Vector3::new(n, e, 0.0);
+            let past = self.at(f.t).map_or(now, |p| p.position);
+            for i in 0..2 {
+                self.pending_fix[i] += self.settings.fix_gain * (f.value[i] - past[i]);
+            }
             fresh |= 1 << sensor::FIX;
+        }
+        let share = if self.settings.fix_tau_s > 0.0 { (self.ts / self.settings.fix_tau_s).min(1.0) } else { 1.0 };
+        for i in 0..2 {
+            let step = share * self.pending_fix[i];
+            self.eta[i] += step;
+            self.pending_fix[i] -= step;
         }
         for (i, taken) in [readings.dvl.map(|r| r.t), readings.ahrs.map(|r| r.t), readings.depth.map(|r| r.t), readings.fix.map(|r| r.t)]
             .into_iter()
@@ -161,7 +198,9 @@ impl Navigator {
         if self.history.len() == self.capacity {
             self.history.pop_front();
         }
-        self.history.push_back(Past { t, nu_r: self.nu_r, position: self.eta.fixed_rows::<3>(0).into() });
+        let [n, e] = self.pending_fix;
+        let position = self.eta.fixed_rows::<3>(0) + Vector3::new(n, e, 0.0);
+        self.history.push_back(Past { t, nu_r: self.nu_r, rates: self.rates, attitude: self.attitude(), position });
         let ground = self.nu_r + self.body_current();
         let nu = Vector6::new(ground[0], ground[1], ground[2], self.rates[0], self.rates[1], self.rates[2]);
         let nu_r = Vector6::new(self.nu_r[0], self.nu_r[1], self.nu_r[2], self.rates[0], self.rates[1], self.rates[2]);
@@ -200,14 +239,19 @@ impl Navigator {
         (kept, invalid)
     }
 
+    fn attitude(&self) -> Vector3<f64> {
+        self.eta.fixed_rows::<3>(3).into()
+    }
+
     /// The current in the body frame at the present attitude.
     fn body_current(&self) -> Vector3<f64> {
         let r = rotation(self.eta[3], self.eta[4], self.eta[5]);
         r.transpose() * self.current.unwrap_or_default()
     }
 
-    /// Advances the velocity through the water by the nominal model in still water (its own
-    /// velocity is the water-relative one), and the position by that velocity and the current.
+    /// Advances the velocity through the water and the body rates by the nominal model in still
+    /// water (its own velocity is the water-relative one), and the position by that velocity
+    /// and the current.
     fn propagate(&mut self, dt: f64, act: &Actuators) {
         if dt <= 0.0 {
             return;
@@ -218,15 +262,18 @@ impl Navigator {
         let r = rotation(self.eta[3], self.eta[4], self.eta[5]);
         let ground = r * self.nu_r + self.current.unwrap_or_default();
         self.nu_r += nu_dot.fixed_rows::<3>(0) * dt;
+        self.rates += nu_dot.fixed_rows::<3>(3) * dt;
         let position = self.eta.fixed_rows::<3>(0) + ground * dt;
+        let attitude = self.attitude() + euler_rates(self.eta[3], self.eta[4]) * self.rates * dt;
         self.eta.fixed_rows_mut::<3>(0).copy_from(&position);
+        self.eta.fixed_rows_mut::<3>(3).copy_from(&attitude);
     }
 
     /// A DVL ping: the water track corrects the velocity through the water as it was at the
     /// ping, bottom less water track the current (the first ping sets both).
     fn correct_velocity(&mut self, d: Timed<eddy_simulator::suite::DvlReading>) {
         let (water, ground) = (Vector3::from(d.value.water), Vector3::from(d.value.ground));
-        let attitude = self.ahrs.map_or(self.eta.fixed_rows::<3>(3).into(), |(_, a)| a);
+        let attitude = self.attitude();
         let measured_current = rotation(attitude[0], attitude[1], attitude[2]) * (ground - water);
         match self.current {
             None => {
