@@ -37,7 +37,7 @@ impl TryFrom<u32> for MpcStatus {
 /// The actuator command of cycle `k`, with solver diagnostics.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v4::Command")]
+#[type_name("eddy::v5::Command")]
 pub struct Command {
     pub header: Header,
     /// Commanded thrust (N), stern plane delta_s (rad), rudder delta_r (rad).

@@ -14,7 +14,7 @@ use crate::{header_accessors, Header, Sample};
 /// cycle's [`crate::Measurement`]: only `measurement_published_ns` is set.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v4::Cycle")]
+#[type_name("eddy::v5::Cycle")]
 pub struct Cycle {
     pub header: Header,
     /// Bit set of [`Cycle::FAILSAFE`], [`Cycle::MISSED`], [`Cycle::REALTIME`].

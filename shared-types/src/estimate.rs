@@ -38,7 +38,7 @@ impl TryFrom<u32> for ObserverKind {
 /// without a transient.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v4::Estimate")]
+#[type_name("eddy::v5::Estimate")]
 pub struct Estimate {
     pub header: Header,
     /// [`ObserverKind`] as `u32`.

@@ -6,7 +6,7 @@ use crate::validate::{check_values, SampleError, SIM_TIME_S};
 
 /// Version of the sample layouts defined in this crate. Every sample carries
 /// it in [`Header::layout_version`]; receivers reject any other value.
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 
 /// When a sample of cycle `k` passed each pipeline stage, in nanoseconds of
 /// `CLOCK_MONOTONIC` (see [`monotonic_ns`]), so stamps written by different
@@ -17,7 +17,7 @@ pub const LAYOUT_VERSION: u32 = 4;
 /// of cycle `k` carries the full measurement-to-actuation history.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("eddy::v4::StageStamps")]
+#[type_name("eddy::v5::StageStamps")]
 pub struct StageStamps {
     /// Simulator published the [`crate::Measurement`].
     pub measurement_published_ns: u64,
@@ -37,7 +37,7 @@ pub struct StageStamps {
 /// observer generation and which layout it was written with.
 #[repr(C)]
 #[derive(Copy, Clone, Debug, PartialEq, ZeroCopySend)]
-#[type_name("eddy::v4::Header")]
+#[type_name("eddy::v5::Header")]
 pub struct Header {
     /// Control cycle `k`, starting at 0. Downstream stages keep the `seq`
     /// of the measurement they are answering.

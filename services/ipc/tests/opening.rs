@@ -18,7 +18,7 @@ const INCOMPATIBLE: PublishSubscribeOpenOrCreateError =
 /// An `Estimate` of another size that kept the type name.
 #[repr(C)]
 #[derive(Debug, Default, ZeroCopySend)]
-#[type_name("eddy::v4::Estimate")]
+#[type_name("eddy::v5::Estimate")]
 struct ShorterEstimate {
     header: Header,
     rest: [f64; 8],
@@ -27,7 +27,7 @@ struct ShorterEstimate {
 /// An `Estimate`'s exact size and alignment under another type name.
 #[repr(C)]
 #[derive(Debug, Default, ZeroCopySend)]
-#[type_name("eddy::v5::Estimate")]
+#[type_name("eddy::v6::Estimate")]
 struct RenamedEstimate {
     header: Header,
     rest: [u64; (size_of::<Estimate>() - size_of::<Header>()) / 8],

@@ -301,6 +301,7 @@ impl Navigator {
 mod tests {
     use super::*;
     use eddy_model::Remus100Params;
+    use eddy_shared_types::Sample;
     use eddy_simulator::suite::{AhrsReading, DvlReading};
 
     fn navigator() -> Navigator {
