@@ -277,3 +277,40 @@ fn latency_an_unknown_flag_is_named() {
     let run = Run::new();
     assert_refused(&run, &["latency", "--run", "RUN", "--out", "OUT", "--bogus"], "--bogus");
 }
+
+// The sensor suite, `[sensors]` (issue 17).
+
+#[test]
+fn mission_a_negative_sensor_sigma_is_named() {
+    assert_scenario_refused(
+        MISSION,
+        "[sensors]\nprofile = \"remus100\"\n[sensors.ahrs]\nsigma_rate_rad_s = -0.001\n",
+        "sensors.ahrs.sigma_rate_rad_s = -0.001: must be 0 to 100, finite",
+    );
+}
+
+#[test]
+fn up_a_sensor_rate_of_zero_or_above_the_control_rate_is_named() {
+    for rate in ["0", "25"] {
+        assert_scenario_refused(
+            UP,
+            &format!("[sensors]\nprofile = \"remus100\"\n[sensors.dvl]\nrate_hz = {rate}\n"),
+            "sensors.dvl.rate_hz",
+        );
+    }
+}
+
+#[test]
+fn mission_an_unknown_sensor_or_sensor_key_is_named() {
+    assert_scenario_refused(MISSION, "[sensors.sonar]\nrate_hz = 1\n", "sensors.sonar: unknown sensor or key");
+    assert_scenario_refused(MISSION, "[sensors.depth]\nsigma = 0.1\n", "sensors.depth.sigma = 0.1: unknown field `sigma`");
+}
+
+#[test]
+fn mission_white_noise_with_a_sensor_suite_is_refused_by_name() {
+    assert_scenario_refused(
+        MISSION,
+        "[sensors]\nprofile = \"remus100\"\n[noise]\nsigma_nu = [0.02, 0.02, 0.02, 0, 0, 0]\n",
+        "noise.sigma_nu = [0.02, 0.02, 0.02, 0.0, 0.0, 0.0] with sensors.profile = \"remus100\"",
+    );
+}

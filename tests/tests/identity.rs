@@ -1,7 +1,8 @@
 //! In lockstep, `eddy up` flies exactly what `eddy mission` flies in one process:
 //! timeseries.csv byte for byte, metrics.json equal in every field but the solve times; with
-//! blocking waits and with spinning ones (`wait = "spin"`, LESO-MPC's case), and through an
-//! MPC cycle that had to start again from holding the actuators (a cold start).
+//! blocking waits and with spinning ones (`wait = "spin"`, LESO-MPC's case), through an
+//! MPC cycle that had to start again from holding the actuators (a cold start), and with the
+//! REMUS 100 sensor suite (seeded) through two observer swaps.
 
 use std::fs;
 use std::path::Path;
@@ -22,12 +23,12 @@ const SPINNING: &str =
     "[processes.simulator]\nwait = \"spin\"\n[processes.observer]\nwait = \"spin\"\n[processes.mpc]\nwait = \"spin\"\n";
 
 /// Flies `mission` in both ways; returns the stack's metrics.json (without solve times).
-fn assert_identical(controller: &str, spin: bool, mission_args: [&str; 4]) -> Value {
+fn assert_identical(controller: &str, spin: bool, mission_args: &[&str]) -> Value {
     assert_identical_in(&Run::new(), controller, spin, mission_args)
 }
 
 /// As [`assert_identical`], in `run`.
-fn assert_identical_in(run: &Run, controller: &str, spin: bool, mission_args: [&str; 4]) -> Value {
+fn assert_identical_in(run: &Run, controller: &str, spin: bool, mission_args: &[&str]) -> Value {
     let launch = run.dir.join("launch.toml");
     fs::write(&launch, if spin { SPINNING } else { "" }).expect("writing the launch file");
     let mission = run.dir.join("mission");
@@ -83,17 +84,17 @@ fn metrics(dir: &Path) -> Value {
 
 #[test]
 fn fteso_mpc_flies_as_eddy_stack() {
-    assert_identical("fteso-mpc", false, MISSION);
+    assert_identical("fteso-mpc", false, &MISSION);
 }
 
 #[test]
 fn leso_mpc_flies_as_eddy_stack_with_spinning_waits() {
-    assert_identical("leso-mpc", true, MISSION);
+    assert_identical("leso-mpc", true, &MISSION);
 }
 
 #[test]
 fn mpc_flies_as_eddy_stack() {
-    assert_identical("mpc", false, MISSION);
+    assert_identical("mpc", false, &MISSION);
 }
 
 #[test]
@@ -103,7 +104,22 @@ fn a_cold_started_cycle_is_flown_and_counted_as_in_eddy_stack() {
     let file = run.dir.join("vortex-12s.toml");
     fs::write(&file, toml::to_string(&vortex).expect("as TOML")).expect("writing the scenario");
     let file = file.to_str().expect("a UTF-8 path");
-    let metrics = assert_identical_in(&run, "leso-mpc", false, ["--scenario", file, "--duration", "200"]);
+    let metrics = assert_identical_in(&run, "leso-mpc", false, &["--scenario", file, "--duration", "200"]);
     assert_eq!(metrics["mpc_cold_starts"], 1, "{metrics}");
     assert_eq!(metrics["mpc_failures"], 0, "{metrics}");
+}
+
+#[test]
+fn the_remus100_sensors_fly_as_eddy_stack_through_observer_swaps() {
+    let run = Run::new();
+    let sensors = "[sensors]\nprofile = \"remus100\"\nseed = 11\n";
+    let scenario = Scenario::builtin("current30").and_then(|s| s.overlaid(sensors)).expect("the scenario");
+    let file = run.dir.join("current30-remus100.toml");
+    fs::write(&file, toml::to_string(&scenario).expect("as TOML")).expect("writing the scenario");
+    let file = file.to_str().expect("a UTF-8 path");
+    let args = ["--scenario", file, "--duration", "90", "--swap-at", "30:leso", "--swap-at", "60:fteso"];
+    let metrics = assert_identical_in(&run, "fteso-mpc", false, &args);
+    let navigation = &metrics["navigation"];
+    assert!(navigation["dvl_dropouts"].as_u64().is_some_and(|n| n > 0), "{metrics}");
+    assert!(navigation["position_error_rms_m"].as_f64().is_some_and(|e| e > 0.0), "{metrics}");
 }
