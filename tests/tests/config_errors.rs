@@ -303,7 +303,11 @@ fn up_a_sensor_rate_of_zero_or_above_the_control_rate_is_named() {
 #[test]
 fn mission_an_unknown_sensor_or_sensor_key_is_named() {
     assert_scenario_refused(MISSION, "[sensors.sonar]\nrate_hz = 1\n", "sensors.sonar: unknown sensor or key");
-    assert_scenario_refused(MISSION, "[sensors.depth]\nsigma = 0.1\n", "sensors.depth.sigma = 0.1: unknown field `sigma`");
+    assert_scenario_refused(
+        MISSION,
+        "[sensors.depth]\nsigma = 0.1\n",
+        "sensors.depth.sigma = 0.1: unknown field `sigma`",
+    );
 }
 
 #[test]

@@ -163,7 +163,13 @@ impl Profile {
             },
             // Values and their sources: docs/sensors.md, "The remus100 profile".
             Profile::Remus100 => SuiteSpec {
-                dvl: DvlSpec { rate_hz: 5.0, latency_s: 0.1, sigma_fraction: 0.004, sigma_floor_m_s: 0.005, dropout: 0.02 },
+                dvl: DvlSpec {
+                    rate_hz: 5.0,
+                    latency_s: 0.1,
+                    sigma_fraction: 0.004,
+                    sigma_floor_m_s: 0.005,
+                    dropout: 0.02,
+                },
                 ahrs: AhrsSpec {
                     rate_hz: 20.0,
                     latency_s: 0.05,
@@ -471,7 +477,12 @@ impl SensorSuite {
                 self.fix.send(t, [x.eta[0] + noise[0], x.eta[1] + noise[1]]);
             }
         }
-        Readings { dvl: self.dvl.receive(t), ahrs: self.ahrs.receive(t), depth: self.depth.receive(t), fix: self.fix.receive(t) }
+        Readings {
+            dvl: self.dvl.receive(t),
+            ahrs: self.ahrs.receive(t),
+            depth: self.depth.receive(t),
+            fix: self.fix.receive(t),
+        }
     }
 }
 
@@ -489,7 +500,10 @@ mod tests {
     use nalgebra::Vector6;
 
     fn truth_run(spec: SuiteSpec, seed: u64, seconds: f64) -> Vec<(f64, Readings)> {
-        let state = State { eta: Vector6::new(10.0, 20.0, 30.0, 0.01, -0.02, 0.5), nu: Vector6::new(2.0, 0.1, 0.0, 0.0, 0.0, 0.01) };
+        let state = State {
+            eta: Vector6::new(10.0, 20.0, 30.0, 0.01, -0.02, 0.5),
+            nu: Vector6::new(2.0, 0.1, 0.0, 0.0, 0.0, 0.01),
+        };
         let current = Vector3::new(0.5, 0.0, 0.0);
         let mut suite = SensorSuite::new(spec, seed);
         (0..(seconds / 0.05).round() as usize)
@@ -542,7 +556,8 @@ mod tests {
 
     #[test]
     fn the_dvl_noise_grows_with_the_speed_and_the_heading_bias_wanders() {
-        let spec = SuiteSpec { dvl: DvlSpec { dropout: 0.0, ..Profile::Remus100.suite().dvl }, ..Profile::Remus100.suite() };
+        let spec =
+            SuiteSpec { dvl: DvlSpec { dropout: 0.0, ..Profile::Remus100.suite().dvl }, ..Profile::Remus100.suite() };
         let run = truth_run(spec.clone(), 5, 2000.0);
         let errors: Vec<f64> = run.iter().filter_map(|(_, r)| r.dvl).map(|d| d.value.ground[0] - 2.0).collect();
         let sd = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();

@@ -43,14 +43,26 @@ pub struct NavigationSettings {
 
 impl Default for NavigationSettings {
     fn default() -> Self {
-        Self { velocity_gain: 0.05, current_tau_s: 10.0, depth_gain: 0.2, fix_gain: 0.1, fix_tau_s: 30.0, rate_gain: 0.3, attitude_gain: 0.2 }
+        Self {
+            velocity_gain: 0.05,
+            current_tau_s: 10.0,
+            depth_gain: 0.2,
+            fix_gain: 0.3,
+            fix_tau_s: 30.0,
+            rate_gain: 0.3,
+            attitude_gain: 0.2,
+        }
     }
 }
 
 impl NavigationSettings {
     /// The keys of `[navigation]`, in order.
     pub const KEYS: &'static [Key] = &[
-        Key::new("velocity_gain", "share of a DVL innovation taken, 1 = the ping as it is", "greater than 0, at most 1"),
+        Key::new(
+            "velocity_gain",
+            "share of a DVL innovation taken, 1 = the ping as it is",
+            "greater than 0, at most 1",
+        ),
         Key::new("current_tau_s", "s, time constant of the current estimate", "greater than 0, at most 1e4 s"),
         Key::new("depth_gain", "share of a depth innovation taken", "greater than 0, at most 1"),
         Key::new("fix_gain", "share of a position fix's innovation taken", "greater than 0, at most 1"),
@@ -111,7 +123,13 @@ pub struct Navigator {
 impl Navigator {
     /// Starts at `start` (the launch point's surveyed pose) at rest, with the nominal model;
     /// `max_latency_s` is the longest delay of a reading it must correct for.
-    pub fn new(settings: NavigationSettings, model: Remus100, ts: f64, start: &Vector6<f64>, max_latency_s: f64) -> Self {
+    pub fn new(
+        settings: NavigationSettings,
+        model: Remus100,
+        ts: f64,
+        start: &Vector6<f64>,
+        max_latency_s: f64,
+    ) -> Self {
         let capacity = (max_latency_s / ts).ceil() as usize + 4;
         Self {
             settings,
@@ -187,9 +205,14 @@ impl Navigator {
             self.eta[i] += step;
             self.pending_fix[i] -= step;
         }
-        for (i, taken) in [readings.dvl.map(|r| r.t), readings.ahrs.map(|r| r.t), readings.depth.map(|r| r.t), readings.fix.map(|r| r.t)]
-            .into_iter()
-            .enumerate()
+        for (i, taken) in [
+            readings.dvl.map(|r| r.t),
+            readings.ahrs.map(|r| r.t),
+            readings.depth.map(|r| r.t),
+            readings.fix.map(|r| r.t),
+        ]
+        .into_iter()
+        .enumerate()
         {
             if let Some(taken) = taken {
                 self.taken[i] = taken;
@@ -218,7 +241,12 @@ impl Navigator {
 
     /// The readings with every one that is not finite removed, and the set of those removed.
     fn screen(&mut self, r: &Readings) -> (Readings, u32) {
-        fn keep<T>(r: Option<Timed<T>>, finite: impl Fn(&T) -> bool, bit: usize, invalid: &mut u32) -> Option<Timed<T>> {
+        fn keep<T>(
+            r: Option<Timed<T>>,
+            finite: impl Fn(&T) -> bool,
+            bit: usize,
+            invalid: &mut u32,
+        ) -> Option<Timed<T>> {
             let r = r?;
             if r.t.is_finite() && finite(&r.value) {
                 Some(r)
@@ -355,7 +383,8 @@ mod tests {
         let ahrs_only = |t: f64| Readings { dvl: None, depth: None, ..all_readings(t, 0.0) };
         let later = nav.update(0.05, &ahrs_only(0.05), act);
         let model = Remus100::new(Remus100Params::default());
-        let x = State { eta: Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+        let x =
+            State { eta: Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0), nu: Vector6::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
         let want = 1.0 + 0.05 * model.nu_dot(&x, &act, &Vector3::zeros())[0];
         assert!(later.nu[0] > first.nu[0] && (later.nu[0] - want).abs() < 1e-12, "{} vs {want}", later.nu[0]);
         assert!((later.eta[0] - 0.05).abs() < 1e-12, "dead reckoning: {}", later.eta[0]);

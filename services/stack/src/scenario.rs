@@ -287,7 +287,12 @@ impl SensorsSpec {
 
     /// The sensors' settings.
     pub fn suite(&self) -> SuiteSpec {
-        SuiteSpec { dvl: self.dvl.clone(), ahrs: self.ahrs.clone(), depth: self.depth.clone(), position: self.position.clone() }
+        SuiteSpec {
+            dvl: self.dvl.clone(),
+            ahrs: self.ahrs.clone(),
+            depth: self.depth.clone(),
+            position: self.position.clone(),
+        }
     }
 
     /// True when every sensor is ideal: the measurement is the state (with `[noise]`).
@@ -324,11 +329,16 @@ impl<'de> Deserialize<'de> for SensorsSpec {
             given: &toml::Table,
         ) -> Result<(), String> {
             let Some(value) = given.get(name) else { return Ok(()) };
-            let toml::Value::Table(keys) = value else { return Err(format!("sensors.{name} = {value}: must be a table")) };
+            let toml::Value::Table(keys) = value else {
+                return Err(format!("sensors.{name} = {value}: must be a table"));
+            };
             let mut table = toml::Table::try_from(&*base).map_err(|e| e.to_string())?;
             table.extend(keys.iter().map(|(k, v)| (k.clone(), v.clone())));
             *base = T::deserialize(toml::Value::Table(table)).map_err(|e| {
-                let key = keys.iter().find(|(k, _)| T::deserialize(toml::Value::Table(toml::Table::from_iter([((*k).clone(), keys[*k].clone())]))).is_err());
+                let key = keys.iter().find(|(k, _)| {
+                    T::deserialize(toml::Value::Table(toml::Table::from_iter([((*k).clone(), keys[*k].clone())])))
+                        .is_err()
+                });
                 match key {
                     Some((k, v)) => format!("sensors.{name}.{k} = {v}: {}", e.message().trim_end()),
                     None => format!("sensors.{name}: {}", e.message().trim_end()),
@@ -529,14 +539,20 @@ impl Scenario {
         let n = &self.noise;
         check("noise", NoiseSpec::KEYS, "sigma_eta", sigma_ok(&n.sigma_eta), n.sigma_eta)?;
         check("noise", NoiseSpec::KEYS, "sigma_nu", sigma_ok(&n.sigma_nu), n.sigma_nu)?;
-        self.sensors.suite().validate().map_err(|(table, e)| ScenarioError::out_of_range(&format!("sensors.{table}"), e))?;
+        self.sensors
+            .suite()
+            .validate()
+            .map_err(|(table, e)| ScenarioError::out_of_range(&format!("sensors.{table}"), e))?;
         if !self.sensors.is_ideal() {
             let white = n.sigma_eta.iter().chain(&n.sigma_nu).any(|s| *s != 0.0);
             let profile = Profile::NAMES[self.sensors.profile as usize];
             let why = "0: [noise] is the ideal sensors' white noise, a sensor suite has its own";
             if white {
-                let (name, value) =
-                    if n.sigma_eta.iter().any(|s| *s != 0.0) { ("sigma_eta", n.sigma_eta) } else { ("sigma_nu", n.sigma_nu) };
+                let (name, value) = if n.sigma_eta.iter().any(|s| *s != 0.0) {
+                    ("sigma_eta", n.sigma_eta)
+                } else {
+                    ("sigma_nu", n.sigma_nu)
+                };
                 return Err(ScenarioError::Invalid {
                     key: format!("noise.{name}"),
                     value: format!("{value:?} with sensors.profile = \"{profile}\""),
@@ -767,7 +783,8 @@ mod tests {
 
     #[test]
     fn the_sensors_start_from_their_profile_and_bad_ones_are_named() {
-        let s = Scenario::from_toml("[sensors]\nprofile = \"remus100\"\nseed = 4\n[sensors.dvl]\nrate_hz = 2\n").unwrap();
+        let s =
+            Scenario::from_toml("[sensors]\nprofile = \"remus100\"\nseed = 4\n[sensors.dvl]\nrate_hz = 2\n").unwrap();
         let remus = Profile::Remus100.suite();
         assert_eq!((s.sensors.seed, s.sensors.dvl.rate_hz, s.sensors.dvl.latency_s), (4, 2.0, remus.dvl.latency_s));
         assert_eq!((&s.sensors.ahrs, &s.sensors.position), (&remus.ahrs, &remus.position));
@@ -776,11 +793,17 @@ mod tests {
         assert!(!tuned.sensors.is_ideal(), "an ideal profile with a noisy depth is a suite");
         let err = |text: &str| Scenario::from_toml(text).unwrap_err().to_string();
         let cases = [
-            ("[sensors.ahrs]\nsigma_rate_rad_s = -0.1\n", "sensors.ahrs.sigma_rate_rad_s = -0.1: must be 0 to 100, finite"),
+            (
+                "[sensors.ahrs]\nsigma_rate_rad_s = -0.1\n",
+                "sensors.ahrs.sigma_rate_rad_s = -0.1: must be 0 to 100, finite",
+            ),
             ("[sensors.dvl]\nrate_hz = 0\n", "sensors.dvl.rate_hz = 0.0: must be greater than 0, at most 20 Hz"),
             ("[sensors.depth]\nrate_hz = 25\n", "sensors.depth.rate_hz = 25.0: must be greater than 0, at most 20 Hz"),
             ("[sensors.position]\nfix_rate_hz = 0\n", "sensors.position.fix_rate_hz = 0.0"),
-            ("[sensors.ahrs]\nsigma_attitude_rad = [0.1, -1, 0]\n", "sensors.ahrs.sigma_attitude_rad = [0.1, -1.0, 0.0]"),
+            (
+                "[sensors.ahrs]\nsigma_attitude_rad = [0.1, -1, 0]\n",
+                "sensors.ahrs.sigma_attitude_rad = [0.1, -1.0, 0.0]",
+            ),
             ("[sensors.sonar]\nrate_hz = 1\n", "sensors.sonar: unknown sensor or key"),
             ("[sensors]\nrate_hz = 1\n", "sensors.rate_hz: unknown sensor or key"),
             ("[sensors.dvl]\nrate = 1\n", "sensors.dvl.rate = 1: unknown field `rate`"),
@@ -794,7 +817,12 @@ mod tests {
             assert!(e.contains(want), "{text}: {e}");
         }
         let e = err("[sensors]\nprofile = \"remus100\"\n[noise]\nsigma_eta = [0.1, 0.1, 0.1, 0, 0, 0]\n");
-        assert!(e.starts_with("noise.sigma_eta = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0] with sensors.profile = \"remus100\""), "{e}");
-        assert!(Scenario::from_toml("[sensors]\nprofile = \"ideal\"\n[noise]\nsigma_eta = [0.1, 0, 0, 0, 0, 0]\n").is_ok());
+        assert!(
+            e.starts_with("noise.sigma_eta = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0] with sensors.profile = \"remus100\""),
+            "{e}"
+        );
+        assert!(
+            Scenario::from_toml("[sensors]\nprofile = \"ideal\"\n[noise]\nsigma_eta = [0.1, 0, 0, 0, 0, 0]\n").is_ok()
+        );
     }
 }

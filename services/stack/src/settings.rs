@@ -21,8 +21,8 @@ use eddy_mpc::{AdaptiveWeights, CurrentEstimation, MpcConfig, SoftLimits};
 use eddy_observer::ObserverConfig;
 
 use crate::controller::ControllerKind;
-use crate::runner::MissionConfig;
 use crate::navigation::NavigationSettings;
+use crate::runner::MissionConfig;
 use crate::scenario::{ControllerSettings, CurrentSpec, NoiseSpec, Scenario, SensorsSpec, ENERGY_KEYS};
 use eddy_simulator::suite::{AhrsSpec, DepthSpec, DvlSpec, PositionSpec};
 
@@ -127,7 +127,8 @@ mod tests {
     fn the_output_parses_back_into_the_same_settings() {
         let paper = Scenario::from_toml("[mpc]\npreset = \"paper\"\n[observer]\nd_hat_lowpass_tau = 0\n").unwrap();
         let example = Scenario::from_toml(include_str!("../scenarios/example.toml")).unwrap();
-        let remus = Scenario::from_toml("[sensors]\nprofile = \"remus100\"\nseed = 3\n[sensors.dvl]\nrate_hz = 4\n").unwrap();
+        let remus =
+            Scenario::from_toml("[sensors]\nprofile = \"remus100\"\nseed = 3\n[sensors.dvl]\nrate_hz = 4\n").unwrap();
         let mut scenarios: Vec<_> = Scenario::BUILTIN.iter().map(|n| Scenario::builtin(n).unwrap()).collect();
         scenarios.extend([Scenario::default(), paper, example, remus]);
         for s in &scenarios {

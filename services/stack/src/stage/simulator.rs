@@ -65,9 +65,8 @@ impl SimulatorStage {
     }
 
     pub fn metrics(&self) -> MetricsSummary {
-        let navigation = self.navigation.as_ref().map(|n| {
-            n.errors.summary(n.navigator.invalid_readings(), n.suite.dropouts())
-        });
+        let navigation =
+            self.navigation.as_ref().map(|n| n.errors.summary(n.navigator.invalid_readings(), n.suite.dropouts()));
         MetricsSummary { navigation, ..self.metrics.summary() }
     }
 
