@@ -5,7 +5,7 @@
 //! [`Scenario`] and validated: any scenario key can be an axis, and a key the scenario does
 //! not have, or a value of the wrong type or out of range, is an error that names it.
 //! `current_direction_deg` and `current_speed_m_s` set a constant current, `seed` the
-//! sensor noise's seed (`noise.seed`).
+//! sensor noise's seed (`sensors.seed` with a sensor suite, else `noise.seed`).
 
 use std::fmt;
 use std::path::Path;
@@ -329,6 +329,8 @@ fn scenario_of(base: &Value, values: &[(String, Value)]) -> Result<Scenario, Str
                 }
                 current[if key == DIRECTION { "direction_deg" } else { "speed_m_s" }] = value.clone();
             }
+            // The seed of whichever noise the scenario has: the sensor suite's, or `[noise]`'s.
+            SEED if json["sensors"]["profile"] != "ideal" => json["sensors"]["seed"] = value.clone(),
             SEED => json["noise"]["seed"] = value.clone(),
             _ => {
                 let slot = pointer(key)
@@ -406,6 +408,20 @@ mod tests {
         assert_eq!(s.runs[0].scenario.mpc.n_p, 40);
         let depths: Vec<f64> = s.runs.iter().take(8).step_by(2).map(|r| r.scenario.depth_m).collect();
         assert_eq!(depths, [10.0, 10.1, 10.2, 10.3]);
+    }
+
+    #[test]
+    fn the_seed_axis_seeds_the_sensor_suite_when_there_is_one() {
+        let dir = std::env::temp_dir().join(format!("eddy-sweep-seed-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let scenario = dir.join("suite.toml");
+        std::fs::write(&scenario, "[sensors]\nprofile = \"remus100\"\n").unwrap();
+        let text = "name = \"s\"\nscenario = \"suite.toml\"\ncontrollers = [\"mpc\"]\n[axes]\nseed = [4, 5]\n";
+        let s = Sweep::parse(text, &dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+        let s = s.unwrap();
+        let seeds: Vec<_> = s.runs.iter().map(|r| (r.scenario.sensors.seed, r.scenario.noise.seed)).collect();
+        assert_eq!(seeds, [(4, 0), (5, 0)]);
     }
 
     #[test]
