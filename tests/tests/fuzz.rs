@@ -450,6 +450,12 @@ fn twenty_far_future_samples_into_each_input_are_refused_and_counted() {
         (Some(FAR), Some(0), Some(0)),
         "the latency tool's counts"
     );
+    let recorder = &file["recorder"];
+    assert_eq!(
+        (recorder["lost"].as_u64(), recorder["out_of_sequence"].as_u64(), recorder["resyncs"].as_u64()),
+        (Some(0), Some(FAR), Some(0)),
+        "the recorder's counts: {recorder}"
+    );
     assert!(
         stderr.contains(&format!(
             "observer: {FAR} measurements rejected (0 invalid, 0 of an old cycle, {FAR} too far ahead); 0 resyncs"

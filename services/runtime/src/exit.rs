@@ -108,12 +108,18 @@ impl Fault {
     }
 }
 
+/// Writes `line` and a newline to stderr in one write, so that it stays whole among the other
+/// processes' lines on the supervisor's stderr (`eprintln!` writes each formatted piece apart).
+pub fn say(line: &str) {
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), format!("{line}\n").as_bytes());
+}
+
 /// Prints the fault (if any) with the process's role and turns it into the exit code.
 pub fn report(role: &str, outcome: Result<(), Fault>) -> ExitCode {
     match outcome {
         Ok(()) => ExitCode::from(OK),
         Err(fault) => {
-            eprintln!("eddy {role}: {fault}");
+            say(&format!("eddy {role}: {fault}"));
             ExitCode::from(fault.code())
         }
     }

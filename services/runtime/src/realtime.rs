@@ -101,9 +101,7 @@ impl RtArgs {
                 "{who}: real-time options not permitted (require_rt = true): {refused}"
             )));
         }
-        // One write, so that the line stays whole among the other processes' messages.
-        let line = format!("{who}: warning: running without {refused} (see docs/realtime.md)\n");
-        let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
+        crate::exit::say(&format!("{who}: warning: running without {refused} (see docs/realtime.md)"));
         Ok(())
     }
 

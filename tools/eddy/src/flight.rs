@@ -186,5 +186,8 @@ pub fn summary(report: &Report) -> String {
             report.first_failure.as_ref().map_or(String::new(), |e| format!(" (first: {e})"))
         );
     }
+    if report.out_of_sequence > 0 {
+        line += &format!("; {} samples out of sequence (recorded, not followed)", report.out_of_sequence);
+    }
     line
 }

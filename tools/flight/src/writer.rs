@@ -239,6 +239,11 @@ pub struct Report {
     /// Samples never received: gaps in the measurements' and cycles' sequence numbers (set by
     /// whoever receives them).
     pub lost: u64,
+    /// Measurements and cycle records out of sequence: old, or more than `MAX_LEAD` cycles
+    /// ahead of the last one followed (recorded, but no gap counted for them).
+    pub out_of_sequence: u64,
+    /// Times a sequence was taken up again after a jump (a run of samples ahead).
+    pub resyncs: u64,
     /// Entries dropped because the queue to the writer was full.
     pub dropped: u64,
     /// Writes that failed (the entry is lost; the recording goes on).

@@ -3,7 +3,6 @@
 //! command once they are complete or the estimate's timeout has passed.
 
 use std::collections::BTreeMap;
-use std::io::Write as _;
 use std::time::{Duration, Instant};
 
 use eddy_runtime::screen::MAX_LEAD;
@@ -212,8 +211,7 @@ impl Service for Mpc {
 
     fn finish(&mut self) {
         if let Some(line) = self.pending.refused().report() {
-            // One write, so that the line is whole among the other processes' exit messages.
-            let _ = std::io::stderr().write_all(format!("{line}\n").as_bytes());
+            eddy_runtime::exit::say(&line);
         }
     }
 }

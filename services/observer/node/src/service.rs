@@ -112,7 +112,10 @@ impl Service for Node {
     /// The pending announcement first, then the estimate of the next measurement taken.
     fn next(&mut self) -> Result<Option<Estimate>, Fault> {
         if let Some(a) = self.announcement.take() {
-            eprintln!("observer: generation {} in shadow, taking over at cycle {}", self.generation, a.header.seq);
+            eddy_runtime::exit::say(&format!(
+                "observer: generation {} in shadow, taking over at cycle {}",
+                self.generation, a.header.seq
+            ));
             return Ok(Some(a));
         }
         if let Some(e) = self.held.take() {
@@ -144,14 +147,14 @@ impl Service for Node {
     fn finish(&mut self) {
         if self.screen.refused() > 0 {
             let s = &self.screen;
-            eprintln!(
+            eddy_runtime::exit::say(&format!(
                 "observer: {} measurements rejected ({} invalid, {} of an old cycle, {} too far ahead); {} resyncs",
                 s.refused(),
                 s.invalid,
                 s.old,
                 s.ahead,
                 s.resyncs
-            );
+            ));
         }
     }
 }
@@ -207,7 +210,7 @@ impl Node {
         let Some((p, at)) =
             previous.and_then(|p| self.recent.iter().find(|m| m.header.seq == p.header.seq).map(|m| (*p, *m)))
         else {
-            eprintln!("observer: generation {}: no estimate in charge of cycle {} to re-align with; taking over from its own state", self.generation, seq.saturating_sub(1));
+            eddy_runtime::exit::say(&format!("observer: generation {}: no estimate in charge of cycle {} to re-align with; taking over from its own state", self.generation, seq.saturating_sub(1)));
             return Ok(());
         };
         stage.restore(&ObserverSnapshot::of(&p, Some(&at))).map_err(|e| {
@@ -235,17 +238,19 @@ impl Node {
             return Err(Fault::Runtime(format!("generation {}: no estimate of the observer in charge with its measurement to resume from; the swap is abandoned", self.generation)));
         } else if let (true, Some(p), Some(at)) = (self.resume, self.predecessor, self.recent.back().copied()) {
             // The predecessor's cycle is out of reach: continue its state from the newest cycle.
-            eprintln!(
+            eddy_runtime::exit::say(&format!(
                 "observer: resuming generation {}'s estimate of cycle {} at cycle {}",
                 p.header.generation, p.header.seq, at.header.seq
-            );
+            ));
             if let Some(before) = at.header.seq.checked_sub(1) {
                 self.screen.done(before);
             }
             ObserverStage::resume(observer, self.generation, &p, &at)
         } else {
             if self.resume {
-                eprintln!("observer: no estimate of an older generation to resume from; starting fresh");
+                eddy_runtime::exit::say(&format!(
+                    "observer: no estimate of an older generation to resume from; starting fresh"
+                ));
             }
             ObserverStage::new(observer, self.generation)
         };

@@ -107,7 +107,9 @@ fn await_swap(ports: &mut Ports, args: &Args, k: u64, shutdown: &Shutdown) -> Re
     let mut announced = false;
     while !announced && !shutdown.requested() {
         if Instant::now() > until {
-            eprintln!("simulator: no new observer announced itself for the swap at cycle {k}; flying on");
+            eddy_runtime::exit::say(&format!(
+                "simulator: no new observer announced itself for the swap at cycle {k}; flying on"
+            ));
             break;
         }
         inbox.update_connections().map_err(Fault::transport)?;

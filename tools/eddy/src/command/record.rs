@@ -10,6 +10,7 @@ use std::time::Duration;
 use anyhow::{anyhow, Context};
 use eddy_flight::{Entry, Event, EventKind, Events, Follow, Metadata, Recorder, Report};
 use eddy_ipc::{RunName, StackSettings, Transport, Waiter};
+use eddy_runtime::screen::Screen;
 use eddy_runtime::{Shutdown, POLL};
 use eddy_shared_types::{monotonic_ns, Command, Cycle, Estimate, Measurement};
 use eddy_stack::TelemetryRow;
@@ -154,8 +155,9 @@ struct Tap {
     rows: Follow,
     events: Events,
     found: Vec<Event>,
-    /// The next measurement and cycle record expected, for the gaps.
-    next: [u64; 2],
+    /// The measurements' and cycle records' sequences, for the gaps: a sample out of sequence
+    /// (old, or injected far ahead) is recorded but not followed.
+    screens: [Screen; 2],
     lost: u64,
     /// Log times of the latest cycle records, by cycle, for their rows.
     cycle_ns: VecDeque<(u64, u64)>,
@@ -175,7 +177,7 @@ impl Tap {
             rows: Follow::new(out.join("timeseries.csv"), 1),
             events: Events::default(),
             found: Vec::new(),
-            next: [0; 2],
+            screens: Default::default(),
             lost: 0,
             cycle_ns: VecDeque::new(),
             row: 0,
@@ -185,15 +187,25 @@ impl Tap {
         }
     }
 
-    /// Counts the cycles skipped before `seq` in sequence `which` (0 measurements, 1 cycles).
-    fn gap(&mut self, which: usize, seq: u64) {
-        self.lost += seq.saturating_sub(self.next[which]);
-        self.next[which] = self.next[which].max(seq + 1);
+    /// Whether `seq` follows sequence `which` (0 measurements, 1 cycles), counting the cycles
+    /// skipped before it (all before the first one seen); a sample the screen refuses is not.
+    fn follows(&mut self, which: usize, seq: u64) -> bool {
+        let screen = &mut self.screens[which];
+        let (floor, resyncs) = (screen.floor(), screen.resyncs);
+        if !screen.fresh(seq) {
+            return false;
+        }
+        if screen.resyncs == resyncs {
+            self.lost += floor.map_or(seq, |f| seq - f - 1);
+        }
+        screen.done(seq);
+        true
     }
 
     fn measurement(&mut self, m: &Measurement) {
-        self.gap(0, m.header.seq);
-        self.now = (m.header.seq, m.header.sim_time_s);
+        if self.follows(0, m.header.seq) {
+            self.now = (m.header.seq, m.header.sim_time_s);
+        }
         self.recorder.record(Entry::Measurement(*m), monotonic_ns());
     }
 
@@ -215,13 +227,14 @@ impl Tap {
             // SAFETY: a plain syscall; on Linux it sets this thread's nice value only.
             unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, REALTIME_NICE) };
         }
-        self.gap(1, c.header.seq);
         let now = monotonic_ns();
-        let s = &c.header.stamps;
-        let ns = [s.command_received_ns, s.measurement_published_ns, now].into_iter().find(|t| *t > 0);
-        self.cycle_ns.push_back((c.header.seq, ns.unwrap_or(now)));
-        if self.cycle_ns.len() > CYCLES_KEPT {
-            self.cycle_ns.pop_front();
+        if self.follows(1, c.header.seq) {
+            let s = &c.header.stamps;
+            let ns = [s.command_received_ns, s.measurement_published_ns, now].into_iter().find(|t| *t > 0);
+            self.cycle_ns.push_back((c.header.seq, ns.unwrap_or(now)));
+            if self.cycle_ns.len() > CYCLES_KEPT {
+                self.cycle_ns.pop_front();
+            }
         }
         self.recorder.record(Entry::Cycle(*c), now);
     }
@@ -272,6 +285,8 @@ impl Tap {
         self.flush_events(monotonic_ns());
         let mut report = self.recorder.finish();
         report.lost = self.lost;
+        report.out_of_sequence = self.screens.iter().map(|s| s.old + s.ahead).sum();
+        report.resyncs = self.screens.iter().map(|s| s.resyncs).sum();
         report
     }
 }
