@@ -248,9 +248,7 @@ impl Node {
             ObserverStage::resume(observer, self.generation, &p, &at)
         } else {
             if self.resume {
-                eddy_runtime::exit::say(&format!(
-                    "observer: no estimate of an older generation to resume from; starting fresh"
-                ));
+                eddy_runtime::exit::say("observer: no estimate of an older generation to resume from; starting fresh");
             }
             ObserverStage::new(observer, self.generation)
         };
