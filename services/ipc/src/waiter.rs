@@ -1,7 +1,7 @@
 //! Sleeping until one of several inboxes has something.
 
 use core::time::Duration;
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::time::Instant;
 
 use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSet, WaitSetAttachmentId, WaitSetBuilder};
@@ -30,6 +30,8 @@ pub enum WaitMode {
     /// the last arrival (a periodic stream: realtime) and from the start of the wait (the
     /// answer to what was just sent: lockstep), and the one that predicted the last arrivals
     /// better is used; so in lockstep a service polls briefly after it sent, then blocks.
+    /// Each inbox has its own predictions (the MPC's estimate follows its measurement), and
+    /// the thread sets its alarm as much earlier as it has been waking late.
     #[default]
     Deadline,
     /// Sleep in the kernel until notified (epoll): no CPU while waiting, and each wake-up costs
@@ -90,8 +92,12 @@ impl Fired {
 pub struct Waiter {
     waitset: WaitSet<ipc::Service>,
     mode: WaitMode,
-    /// [`WaitMode::Deadline`]: when samples came, to predict the next.
-    due: Cell<Due>,
+    /// [`WaitMode::Deadline`]: when each inbox's samples came, to predict the next; by the
+    /// address of the inbox's listener (a service's inboxes live as long as it does).
+    dues: RefCell<Vec<(usize, Due)>>,
+    /// [`WaitMode::Deadline`]: how late this thread wakes from a timed sleep (timer slack, an
+    /// idle CPU's wake-up), so that it sets its alarm that much earlier.
+    late: Cell<Predictor>,
 }
 
 impl Waiter {
@@ -106,7 +112,7 @@ impl Waiter {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(iceoryx("creating a WaitSet"))?;
-        Ok(Self { waitset, mode, due: Cell::new(Due::default()) })
+        Ok(Self { waitset, mode, dues: RefCell::new(Vec::new()), late: Cell::new(Predictor::default()) })
     }
 
     /// Sleeps until at least one of `inboxes` (at most 64) is notified or
@@ -130,35 +136,82 @@ impl Waiter {
         }
     }
 
-    /// [`WaitMode::Deadline`]: sleep until the poll window before the predicted arrival, poll
-    /// through it, sleep for the rest.
+    /// [`WaitMode::Deadline`]: for each inbox's predicted arrival in turn, sleep until its poll
+    /// window and poll through it; sleep for the rest. Only an inbox with samples counts as
+    /// fired: a notification that came after its sample was seen (and drained) is no arrival.
     fn deadline(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<Fired, IpcError> {
         let now = Instant::now();
         let until = now + timeout;
-        let mut due = self.due.get();
-        let since = *due.since.get_or_insert(now);
-        self.due.set(due);
+        let mut dues = self.dues.borrow_mut();
+        let (mut slots, mut windows) = ([0; 64], [None; 64]);
+        for (k, inbox) in inboxes.iter().enumerate() {
+            slots[k] = slot(&mut dues, *inbox, now);
+            windows[k] = dues[slots[k]].1.window();
+        }
+        let windows = &mut windows[..inboxes.len()];
+        windows.sort_unstable_by_key(|w| w.map(|(open, _)| open));
         let mut fired = poll(inboxes)?;
-        if fired.is_empty() {
-            if let Some((open, close)) = due.window(since) {
-                if open > now {
-                    fired = self.block(inboxes, open.min(until) - now)?;
-                }
-                let close = close.min(until);
-                if fired.is_empty() && Instant::now() < close {
-                    fired = spin(inboxes, close - Instant::now())?;
-                }
+        for &(open, close) in windows.iter().flatten() {
+            let close = close.min(until);
+            if !fired.is_empty() {
+                break;
+            }
+            if open > Instant::now() {
+                fired = self.sleep_until(inboxes, open.min(close))?;
+            }
+            let left = close.saturating_duration_since(Instant::now());
+            if fired.is_empty() && !left.is_zero() {
+                fired = spin(inboxes, left)?;
             }
         }
-        let left = until.saturating_duration_since(Instant::now());
-        if fired.is_empty() && !left.is_zero() {
-            fired = self.block(inboxes, left)?;
+        if fired.is_empty() {
+            fired = self.block_for_samples(inboxes, until)?;
         }
-        if !fired.is_empty() {
-            due.arrived(since, Instant::now());
-            self.due.set(due);
+        let at = Instant::now();
+        for (k, &i) in slots[..inboxes.len()].iter().enumerate() {
+            if fired.contains(k) {
+                dues[i].1.arrived(at);
+            }
         }
         Ok(fired)
+    }
+
+    /// Sleeps until `at` unless samples come first, waking as early as this thread tends to
+    /// wake late: on the WaitSet for the whole milliseconds (its epoll timeout is in ms,
+    /// rounded up, which would overshoot a sub-ms poll window), then on a precise timer.
+    fn sleep_until(&self, inboxes: &[&dyn Wakeable], at: Instant) -> Result<Fired, IpcError> {
+        let mut late = self.late.get();
+        let early = late.mean.map_or(Duration::ZERO, |m| Duration::from_nanos((m + 2.0 * late.error) as u64));
+        let alarm = at.checked_sub(early.min(MAX_POLL / 2)).unwrap_or(at);
+        let whole = Duration::from_millis(alarm.saturating_duration_since(Instant::now()).as_millis() as u64);
+        if !whole.is_zero() {
+            let fired = self.block_for_samples(inboxes, Instant::now() + whole)?;
+            if !fired.is_empty() {
+                return Ok(fired);
+            }
+        }
+        let rest = alarm.saturating_duration_since(Instant::now());
+        if !rest.is_zero() {
+            std::thread::sleep(rest);
+            late.learn(Instant::now().saturating_duration_since(alarm));
+            self.late.set(late);
+        }
+        Ok(Fired::default())
+    }
+
+    /// Blocks until an inbox notified has samples, `until` passes, or a signal ends the wait.
+    fn block_for_samples(&self, inboxes: &[&dyn Wakeable], until: Instant) -> Result<Fired, IpcError> {
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(Fired::default());
+            }
+            let notified = self.block(inboxes, left)?;
+            let fired = with_samples(inboxes, notified)?;
+            if notified.is_empty() || !fired.is_empty() {
+                return Ok(fired);
+            }
+        }
     }
 
     fn block(&self, inboxes: &[&dyn Wakeable], timeout: Duration) -> Result<Fired, IpcError> {
@@ -192,8 +245,19 @@ pub const MAX_POLL: Duration = Duration::from_micros(1_000);
 /// The least half-width of the poll window around a predicted arrival.
 const MIN_MARGIN: Duration = Duration::from_micros(150);
 
-/// When samples came, for [`WaitMode::Deadline`]: the gap after the start of a wait and the
-/// gap after the previous arrival, each as a moving mean with its mean error.
+/// The slot of `inbox` in `dues` (added at its first wait), its current wait begun by `now`.
+fn slot(dues: &mut Vec<(usize, Due)>, inbox: &dyn Wakeable, now: Instant) -> usize {
+    let key = std::ptr::from_ref(inbox.listener()) as usize;
+    let i = dues.iter().position(|(k, _)| *k == key).unwrap_or_else(|| {
+        dues.push((key, Due::default()));
+        dues.len() - 1
+    });
+    dues[i].1.since.get_or_insert(now);
+    i
+}
+
+/// When an inbox's samples came, for [`WaitMode::Deadline`]: the gap after the start of a wait
+/// and the gap after the previous arrival, each as a moving mean with its mean error.
 #[derive(Clone, Copy, Debug, Default)]
 struct Due {
     /// When the current wait began (the first call since the last arrival).
@@ -203,7 +267,9 @@ struct Due {
     after_arrival: Predictor,
 }
 
-/// A moving mean (1/8 weight for the newest) of a gap, and of its absolute error, in ns.
+/// A moving mean (1/8 weight for the newest) of a gap, and of its absolute error, in ns; an
+/// error counts for at most [`MAX_POLL`], so that one outlier (the start, a stall) is soon
+/// forgotten.
 #[derive(Clone, Copy, Debug, Default)]
 struct Predictor {
     mean: Option<f64>,
@@ -215,7 +281,8 @@ impl Predictor {
         let gap = gap.as_nanos() as f64;
         match self.mean {
             Some(mean) => {
-                self.error += ((gap - mean).abs() - self.error) / 8.0;
+                let error = (gap - mean).abs().min(MAX_POLL.as_nanos() as f64);
+                self.error += (error - self.error) / 8.0;
                 self.mean = Some(mean + (gap - mean) / 8.0);
             }
             None => self.mean = Some(gap),
@@ -224,21 +291,22 @@ impl Predictor {
 }
 
 impl Due {
-    /// Files an arrival seen at `at`, in a wait that began at `since`.
-    fn arrived(&mut self, since: Instant, at: Instant) {
-        self.after_wait.learn(at - since);
+    /// Files an arrival seen at `at`, which ends the current wait.
+    fn arrived(&mut self, at: Instant) {
+        if let Some(since) = self.since.take() {
+            self.after_wait.learn(at - since);
+        }
         if let Some(last) = self.last {
             self.after_arrival.learn(at - last);
         }
         self.last = Some(at);
-        self.since = None;
     }
 
     /// The poll window around the predicted arrival, by the better predictor: the prediction
     /// ± twice its mean error (at least [`MIN_MARGIN`]), at most [`MAX_POLL`] wide; none before
     /// anything was learnt.
-    fn window(&self, since: Instant) -> Option<(Instant, Instant)> {
-        let by_wait = self.after_wait.mean.map(|m| (since, m, self.after_wait.error));
+    fn window(&self) -> Option<(Instant, Instant)> {
+        let by_wait = self.since.zip(self.after_wait.mean).map(|(s, m)| (s, m, self.after_wait.error));
         let by_arrival = self.last.zip(self.after_arrival.mean).map(|(l, m)| (l, m, self.after_arrival.error));
         let (from, mean, error) = match (by_wait, by_arrival) {
             (Some(w), Some(a)) => {
@@ -254,6 +322,17 @@ impl Due {
         let predicted = from + Duration::from_nanos(mean as u64);
         Some((predicted.checked_sub(margin).unwrap_or(from).max(from), predicted + margin))
     }
+}
+
+/// Those of the `notified` inboxes that have samples.
+fn with_samples(inboxes: &[&dyn Wakeable], notified: Fired) -> Result<Fired, IpcError> {
+    let mut fired = Fired::default();
+    for (index, inbox) in inboxes.iter().enumerate() {
+        if notified.contains(index) && inbox.has_samples()? {
+            fired.0 |= 1 << index;
+        }
+    }
+    Ok(fired)
 }
 
 /// One look at the inboxes: those with samples count as notified (their notifications drained).
@@ -296,10 +375,12 @@ mod tests {
         // own work varies), so the gap after the last arrival is the steady one.
         for (k, work) in [3u32, 20, 7, 31, 12, 25, 5, 18, 9, 27].into_iter().enumerate() {
             let arrival = t0 + 50 * MS * k as u32;
-            due.arrived(arrival.checked_sub(50 * MS - work * MS).unwrap_or(t0), arrival);
+            due.since = Some(arrival.checked_sub(50 * MS - work * MS).unwrap_or(t0));
+            due.arrived(arrival);
         }
         let last = t0 + 50 * MS * 9;
-        let (open, close) = due.window(last + 4 * MS).expect("learnt");
+        due.since = Some(last + 4 * MS);
+        let (open, close) = due.window().expect("learnt");
         let next = last + 50 * MS;
         assert!(open <= next && next <= close, "{:?} … {:?} around {:?}", open - last, close - last, next - last);
         assert!(close - open <= MAX_POLL, "{:?}", close - open);
@@ -314,16 +395,18 @@ mod tests {
         for k in 0..10u32 {
             let since = at + MS * (1 + k % 9);
             at = since + Duration::from_micros(150);
-            due.arrived(since, at);
+            due.since = Some(since);
+            due.arrived(at);
         }
         let since = at + 4 * MS;
-        let (open, close) = due.window(since).expect("learnt");
+        due.since = Some(since);
+        let (open, close) = due.window().expect("learnt");
         assert_eq!(open, since, "polls at once after sending");
         assert!(close >= since + Duration::from_micros(150) && close - open <= MAX_POLL, "{:?}", close - open);
     }
 
     #[test]
     fn nothing_is_predicted_before_an_arrival() {
-        assert!(Due::default().window(Instant::now()).is_none());
+        assert!(Due::default().window().is_none());
     }
 }
