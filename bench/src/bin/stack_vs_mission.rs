@@ -7,7 +7,10 @@
 //! stage, never shares its core with a spinner), and with the three services pinned to core 0
 //! (blocking: each wake-up then hands the core over instead of waking an idle one). The latency
 //! tool blocks and is unpinned in all. Each line gives the best and the median of the pairs'
-//! ratios (each stack run over the mission run of its own pair):
+//! ratios (each stack run over the mission run of its own pair). Then, as many times, a
+//! realtime run of the default launch (`--realtime-s`, 0 skips it): its full cycle p99 against
+//! the MPC's compute p99, and each service's CPU over its life (`run.json`'s `cpu`, from
+//! `/proc`: what waiting costs, compute included):
 //!
 //! ```sh
 //! cargo build --release -p eddy-cli
@@ -26,7 +29,7 @@ use clap::Parser;
 use eddy_bench::eddy;
 
 /// Time a lockstep mission through the stack against the same mission in one process.
-#[derive(Parser)]
+#[derive(Parser, Clone)]
 struct Args {
     #[arg(long, default_value = "vortex")]
     scenario: String,
@@ -38,6 +41,9 @@ struct Args {
     /// Pairs of runs; the best of each kind is compared
     #[arg(long, default_value_t = 2)]
     repeat: u32,
+    /// Mission time of each realtime run (s); 0 skips them
+    #[arg(long, default_value_t = 60.0)]
+    realtime_s: f64,
     /// Scratch directory for the runs' results
     #[arg(long, default_value = "out/bench/stack_vs_mission")]
     out: PathBuf,
@@ -121,6 +127,42 @@ fn main() -> anyhow::Result<()> {
             "  eddy up, {name} {wall:.2} s: stack / mission = {:.3} best, {median:.3} median of pairs; \
              timeseries.csv {same}",
             wall / best_mission
+        );
+    }
+    if args.realtime_s > 0.0 {
+        realtime(&args)?;
+    }
+    Ok(())
+}
+
+/// `--repeat` realtime runs of the default launch: the full cycle's p99 over the MPC's, and
+/// the services' CPU.
+fn realtime(args: &Args) -> anyhow::Result<()> {
+    println!(
+        "realtime, {} s, default launch (goal: cycle p99 <= MPC compute p99 + 0.3 ms; CPU <= 5 %):",
+        args.realtime_s
+    );
+    for i in 0..args.repeat {
+        let dir = args.out.join(format!("realtime-{i}"));
+        let run = format!("bench-rt-{}-{i}", std::process::id() % 10_000);
+        let realtime = ["up", "--mode", "realtime", "--run", &run];
+        let wall = timed(&Args { duration: args.realtime_s, ..args.clone() }, &realtime, &dir)?;
+        let read = |name: &str| -> anyhow::Result<serde_json::Value> {
+            Ok(serde_json::from_str(&fs::read_to_string(dir.join(name)).with_context(|| name.to_string())?)?)
+        };
+        let (latency, run) = (read("latency.json")?, read("run.json")?);
+        let p99 = |stage: &str| latency["stages"][stage]["p99_us"].as_f64().unwrap_or(f64::NAN);
+        let (cycle, mpc) = (p99("cycle"), p99("mpc_compute"));
+        let cpu = ["simulator", "observer", "mpc"].map(|role| {
+            let share = run["cpu"][role]["core_percent"].as_f64().unwrap_or(f64::NAN);
+            format!("{role} {share:.2} %")
+        });
+        println!(
+            "  run {i} ({wall:.1} s): {} misses; cycle p99 {cycle:.0} us, MPC compute p99 {mpc:.0} us, \
+             excess {:.0} us; CPU {}",
+            latency["misses"],
+            cycle - mpc,
+            cpu.join(", ")
         );
     }
     Ok(())

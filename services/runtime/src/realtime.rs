@@ -235,6 +235,32 @@ pub fn observe(pid: u32) -> Option<Applied> {
     Some(Applied { sched, priority: param.sched_priority, cpus, locked_kb })
 }
 
+/// The CPU a process has used since it started, read from outside it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CpuUse {
+    /// User and system time (s).
+    pub cpu_s: f64,
+    /// Since it started (s).
+    pub life_s: f64,
+    /// `cpu_s / life_s`: the share of one core, in percent.
+    pub core_percent: f64,
+}
+
+/// What process `pid` has used (`/proc/<pid>/stat`); `None` if it is gone.
+pub fn cpu_use(pid: u32) -> Option<CpuUse> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the command name, which may hold spaces: state is field 3 of proc(5).
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let field = |n: usize| fields.get(n - 3).and_then(|f| f.parse::<f64>().ok());
+    // SAFETY: a plain query.
+    let tick = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    let uptime: f64 = std::fs::read_to_string("/proc/uptime").ok()?.split_whitespace().next()?.parse().ok()?;
+    let cpu_s = (field(14)? + field(15)?) / tick;
+    let life_s = uptime - field(22)? / tick;
+    let core_percent = if life_s > 0.0 { 100.0 * cpu_s / life_s } else { 0.0 };
+    Some(CpuUse { cpu_s, life_s, core_percent })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -251,6 +277,19 @@ mod tests {
         let me = observe(std::process::id()).expect("this process");
         assert!(!me.cpus.is_empty());
         assert!(["other", "fifo", "rr", "batch", "idle"].contains(&me.sched.as_str()), "{me:?}");
+    }
+
+    #[test]
+    fn a_busy_process_reads_its_cpu_time() {
+        let before = cpu_use(std::process::id()).expect("this process");
+        let start = std::time::Instant::now();
+        let mut x = 0u64;
+        while start.elapsed() < std::time::Duration::from_millis(300) {
+            x = std::hint::black_box(x.wrapping_add(1));
+        }
+        let after = cpu_use(std::process::id()).expect("this process");
+        assert!(after.cpu_s - before.cpu_s >= 0.1, "{before:?} {after:?}");
+        assert!(after.life_s >= after.cpu_s / 64.0 && after.core_percent > 0.0, "{after:?}");
     }
 
     #[test]

@@ -179,13 +179,15 @@ fn require_rt(launch: &Launch) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Adds `realtime` (per process: the options asked for and what it ran with) to `run.json`.
+/// Adds `realtime` (per process: the options asked for and what it ran with) and `cpu` (per
+/// process: the CPU it used) to `run.json`.
 fn record_realtime(plan: &Plan, outcome: &Outcome) -> anyhow::Result<()> {
     let path = plan.out.join("run.json");
     let Ok(text) = std::fs::read_to_string(&path) else { return Ok(()) };
     let mut file: serde_json::Value = serde_json::from_str(&text).context("run.json")?;
     if let Some(object) = file.as_object_mut() {
         object.insert("realtime".to_owned(), outcome.realtime.clone());
+        object.insert("cpu".to_owned(), outcome.cpu.clone());
     }
     output::write_json(&path, &file)
 }
@@ -223,6 +225,7 @@ fn salvage(plan: &Plan, outcome: &Outcome, why: &str) -> anyhow::Result<usize> {
         "fallback_cycles": count(2),
         "restarts": outcome.restarts,
         "realtime": outcome.realtime,
+        "cpu": outcome.cpu,
     });
     output::write_json(&plan.out.join("run.json"), &file)?;
     Ok(rows.len())

@@ -62,6 +62,8 @@ struct Process {
     generation: u32,
     /// The observer's kind once a swap has changed it from the controller's.
     kind: Option<ObserverKind>,
+    /// The CPU its last life used, read as it exited.
+    cpu: Option<eddy_runtime::realtime::CpuUse>,
 }
 
 /// How a swap's new observer starts, beyond what [`Process`] knows.
@@ -102,6 +104,7 @@ impl Children {
                 recent: VecDeque::new(),
                 generation: 1,
                 kind: None,
+                cpu: None,
             };
             let spawned = process.spawn(plan, None, None);
             self.processes.push(process);
@@ -154,6 +157,7 @@ impl Children {
             recent: VecDeque::new(),
             generation,
             kind: Some(kind),
+            cpu: None,
         };
         let spawned = process.spawn(plan, shadow.resume_file, Some(shadow));
         spawned.map(|()| {
@@ -246,6 +250,12 @@ impl Children {
         self.processes.iter().map(|p| p.restarts).sum()
     }
 
+    /// Per process, the CPU it has used: while it runs, or in its last life.
+    pub fn cpu(&self) -> serde_json::Map<String, serde_json::Value> {
+        let used = |p: &Process| p.child.as_ref().map_or(p.cpu, |c| eddy_runtime::realtime::cpu_use(c.id()));
+        self.processes.iter().map(|p| (p.role.name().to_owned(), serde_json::json!(used(p)))).collect()
+    }
+
     /// Per running process: the real-time options asked for and what it runs with, read from
     /// `/proc` (`null` if it is gone).
     pub fn realtime(&self) -> serde_json::Map<String, serde_json::Value> {
@@ -277,9 +287,14 @@ impl Process {
         Ok(())
     }
 
-    /// The exit status if the process has exited (reaping it), None while it runs.
+    /// The exit status if the process has exited (reaping it, after reading the CPU it used
+    /// off its zombie), None while it runs.
     fn reap(&mut self) -> Option<ExitStatus> {
-        let status = self.child.as_mut()?.try_wait().ok().flatten()?;
+        let child = self.child.as_mut()?;
+        if exited(child.id()) {
+            self.cpu = eddy_runtime::realtime::cpu_use(child.id());
+        }
+        let status = child.try_wait().ok().flatten()?;
         self.child = None;
         self.state = State::Down(status);
         Some(status)
@@ -504,6 +519,17 @@ fn detach(mut cmd: Command) -> Command {
 }
 
 /// "exited with code 7 (peer lost)", "was killed by signal 9".
+/// Whether child `pid` has exited, without reaping it (its zombie keeps its `/proc` entry).
+fn exited(pid: u32) -> bool {
+    // SAFETY: an all-zero siginfo_t is valid; waitid writes it and leaves the child waitable.
+    let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+    let options = libc::WEXITED | libc::WNOHANG | libc::WNOWAIT;
+    // SAFETY: `info` is a valid, writable siginfo_t.
+    let rc = unsafe { libc::waitid(libc::P_PID, pid as libc::id_t, &mut info, options) };
+    // SAFETY: si_pid is set by waitid (0 when the child has not exited).
+    rc == 0 && unsafe { info.si_pid() } != 0
+}
+
 fn describe(status: ExitStatus) -> String {
     let class = |code: i32| node_exit::name(code).map(|name| format!(" ({name})")).unwrap_or_default();
     match (status.code(), status.signal()) {

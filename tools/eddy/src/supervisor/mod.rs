@@ -95,6 +95,8 @@ pub struct Outcome {
     /// Per process, the real-time options asked for and applied (read once every process had
     /// started: at the first measurement), for `run.json`.
     pub realtime: Value,
+    /// Per process, the CPU it used over its life (read just before the stop), for `run.json`.
+    pub cpu: Value,
 }
 
 /// Runs `plan` to its end under the registry entry `entry`. SIGINT or SIGTERM stops it in
@@ -226,8 +228,9 @@ impl Supervisor<'_> {
         progress.finish();
         drop(calls);
         let realtime = realtime.unwrap_or_else(|| Value::Object(children.realtime()));
+        let cpu = Value::Object(children.cpu());
         children.stop();
         drop((measurements, estimates, services, transport));
-        Outcome { ending, restarts: children.restarts(), realtime }
+        Outcome { ending, restarts: children.restarts(), realtime, cpu }
     }
 }
