@@ -117,7 +117,7 @@ fn main() -> anyhow::Result<()> {
         println!("{line}");
     }
     let mission = fs::read(mission_dir.join("timeseries.csv"))?;
-    println!("{} / {}, {} s, best of {} (goal <= 1.10):", args.scenario, args.controller, args.duration, args.repeat);
+    println!("{} / {}, {} s, best of {} (goal <= 1.05):", args.scenario, args.controller, args.duration, args.repeat);
     println!("  eddy mission {best_mission:.2} s");
     for (((name, _, dir), wall), ratios) in stacks.iter().zip(&best).zip(&mut ratios) {
         let same = if fs::read(dir.join("timeseries.csv"))? == mission { "byte-identical" } else { "DIFFERENT" };

@@ -25,6 +25,10 @@ use crate::supervisor::control::{self, Request, Status};
 /// (hundreds of cycles a second, that buffer a fraction of a second) keeps it at the default,
 /// so no sample is lost.
 const REALTIME_NICE: libc::c_int = 10;
+/// The least time between two drains of the inboxes: in lockstep (thousands of cycles a
+/// second) a batch of cycles per wake-up instead of a wake-up and a file read per cycle, well
+/// inside the inboxes' `LISTENER_BUFFER`; in realtime (a cycle per 50 ms) no change.
+const BATCH: Duration = Duration::from_millis(10);
 /// How often the supervisor is asked for its processes' restarts.
 const STATUS_EVERY: Duration = Duration::from_secs(1);
 /// Cycle records kept for the telemetry rows' log times (rows trail the cycles by the
@@ -130,6 +134,7 @@ fn listen(run: &RunName, out: &Path, recorder: Recorder, shutdown: &Shutdown) ->
             tap.rows()?; // the simulator flushed its last rows before it left
             return Ok(tap.finish());
         }
+        std::thread::sleep(BATCH);
     }
 }
 
