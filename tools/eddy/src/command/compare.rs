@@ -42,6 +42,8 @@ use robust::ConditionId;
 ///   b  the plant's added mass, damping and lift × 1.2 ([plant]; Eq. 17 with its drag)
 ///   c  the same × 0.8
 ///   d  a thrust lag of 1 s and the fins one control period late ([actuators])
+///   e  white noise on every measured state ([noise]: σ_η 0.1 m, 2 mrad; σ_ν 0.02 m/s,
+///      2 mrad/s)
 /// into --out/<condition>/<scenario>-<controller>/ (default out/compare-robust), then
 /// summary.md (an overview of every run's RMSE against the nominal run's, then per condition
 /// the tables above with the nominal runs beside them), summary.json (every run's metrics
@@ -75,7 +77,7 @@ pub struct CompareArgs {
     /// paper: the 9 missions; robust: the 9 nominal and under each of --conditions
     #[arg(long, value_enum, default_value_t = Suite::Paper)]
     suite: Suite,
-    /// With --suite robust, the conditions flown, comma-separated [default: a,b,c,d]
+    /// With --suite robust, the conditions flown, comma-separated [default: a,b,c,d,e]
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST")]
     conditions: Vec<ConditionId>,
 }

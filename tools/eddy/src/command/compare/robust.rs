@@ -23,6 +23,7 @@ pub enum ConditionId {
     B,
     C,
     D,
+    E,
 }
 
 /// One condition: its id (its folder under --out), its label in the figures, what it is, and
@@ -42,9 +43,9 @@ const NOMINAL: Condition = Condition {
     overlay: "",
 };
 
-/// Issue 17's conditions (a)–(d). Under (b) and (c) Eq. (17) prices the plant's own drag, so
+/// Issue 17's conditions (a)–(d), and (e) its white-noise levels. Under (b) and (c) Eq. (17) prices the plant's own drag, so
 /// that energies compare across conditions.
-const CONDITIONS: [Condition; 4] = [
+const CONDITIONS: [Condition; 5] = [
     Condition {
         id: "a",
         label: "a: REMUS 100 sensors",
@@ -68,6 +69,12 @@ const CONDITIONS: [Condition; 4] = [
         label: "d: thrust lag, fin delay",
         title: "a thrust lag of 1 s, the fins one control period late",
         overlay: "[actuators]\nthrust_tau_s = 1.0\nfin_delay_cycles = 1\n",
+    },
+    Condition {
+        id: "e",
+        label: "e: white noise",
+        title: "white noise on every measured state: σ_η = (0.1 m × 3, 2 mrad × 3), σ_ν = (0.02 m/s × 3, 2 mrad/s × 3)",
+        overlay: "[noise]\nsigma_eta = [0.1, 0.1, 0.1, 0.002, 0.002, 0.002]\nsigma_nu = [0.02, 0.02, 0.02, 0.002, 0.002, 0.002]\n",
     },
 ];
 
@@ -293,15 +300,15 @@ mod tests {
     #[test]
     fn the_conditions_are_the_nominal_one_then_those_asked_for_in_order() {
         let ids = |c: &[&Condition]| c.iter().map(|c| c.id).collect::<Vec<_>>();
-        assert_eq!(ids(&conditions(&[])), ["nominal", "a", "b", "c", "d"]);
+        assert_eq!(ids(&conditions(&[])), ["nominal", "a", "b", "c", "d", "e"]);
         assert_eq!(ids(&conditions(&[ConditionId::D, ConditionId::B, ConditionId::D])), ["nominal", "b", "d"]);
     }
 
     #[test]
-    fn the_fragments_set_the_plant_and_its_actuators_alone() {
-        let picked = conditions(&[ConditionId::B, ConditionId::C, ConditionId::D]);
+    fn the_fragments_set_the_plant_its_actuators_and_the_noise_alone() {
+        let picked = conditions(&[ConditionId::B, ConditionId::C, ConditionId::D, ConditionId::E]);
         let s = scenarios(&picked, Some(60.0)).unwrap();
-        assert_eq!(s.len(), 4);
+        assert_eq!(s.len(), 5);
         for (name, nominal) in Scenario::BUILTIN.iter().zip(&s[0]) {
             let builtin = Scenario { duration_s: 60.0, ..Scenario::builtin(name).unwrap() };
             assert_eq!(nominal, &builtin);
@@ -311,7 +318,13 @@ mod tests {
         assert_eq!((c.plant.added_mass, c.plant.damping, c.plant.lift, c.energy.x_uu), (0.8, 0.8, 0.8, 1.296));
         assert!((c.energy.x_uu - 0.8 * s[0][1].energy.x_uu).abs() < 1e-12);
         assert_eq!((d.actuators.thrust_tau_s, d.actuators.fin_delay_cycles), (1.0, 1));
-        for scenario in [b, c, d] {
+        let e = &s[4][2];
+        assert_eq!(
+            (e.noise.sigma_eta, e.noise.sigma_nu[0], e.noise.sigma_nu[5]),
+            ([0.1, 0.1, 0.1, 0.002, 0.002, 0.002], 0.02, 0.002)
+        );
+        assert_eq!(b.noise, s[0][0].noise, "the noise is (e)'s alone");
+        for scenario in [b, c, d, e] {
             assert_eq!((&scenario.mpc, &scenario.observer), (&s[0][0].mpc, &s[0][0].observer));
         }
     }
