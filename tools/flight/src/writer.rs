@@ -158,6 +158,7 @@ impl<W: Write + Seek> FlightFile<W> {
     pub fn new(w: W, metadata: &Metadata) -> mcap::McapResult<Self> {
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(1) // the fastest level: the recorder shares the cores with the cycle
             .compression_threads(0) // on this thread only: the cores are the cycle's
             .profile("")
             .library(concat!("eddy ", env!("CARGO_PKG_VERSION")));
