@@ -92,6 +92,13 @@ impl Path {
         }
     }
 
+    /// The point `s` metres along segment `k`'s line from its start, on past its end: (north,
+    /// east) and the segment's course.
+    pub fn point_on_line(&self, k: usize, s: f64) -> (Vector2<f64>, f64) {
+        let (a, dir, _) = self.segment(k);
+        (a + dir * s, dir[1].atan2(dir[0]))
+    }
+
     /// The point `distance` metres along the polyline from `along` on segment `k`, continuing
     /// onto the following segments (and straight on past the last waypoint): (north, east) and
     /// the course there.
@@ -108,6 +115,21 @@ impl Path {
     }
 }
 
+/// Where the horizon's reference turns onto the next leg (a scenario's `[controller]`
+/// `turns`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Turns {
+    /// At the waypoint: the reference runs straight on along the active leg until the vehicle
+    /// crosses the waypoint's switching line, so each line is flown to its end and the turn
+    /// begins after the switch (`docs/departures.md`, 7).
+    #[default]
+    AtWaypoint,
+    /// Within the horizon: the reference follows the polyline round the corner, so the MPC
+    /// begins the turn before the waypoint (a lower cross-track RMSE, the line's end cut short).
+    Ahead,
+}
+
 /// Guidance state: the active segment, the nominal speed and the roll it is flown at.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Guidance {
@@ -118,6 +140,7 @@ pub struct Guidance {
     /// thrust −X_u|u| U² balances the righting moment. A level reference would make the MPC
     /// trade speed for roll (`docs/departures.md`, Section 6.1).
     roll: f64,
+    turns: Turns,
     active: usize,
     complete: bool,
 }
@@ -126,7 +149,12 @@ impl Guidance {
     /// The guidance of `path` at `speed` for a vehicle of parameters `params`.
     pub fn new(path: Path, speed: f64, params: &Remus100Params) -> Self {
         let roll = params.trim_roll(-params.x_uu * speed * speed).unwrap_or(0.0);
-        Self { path, speed, roll, active: 0, complete: false }
+        Self { path, speed, roll, turns: Turns::default(), active: 0, complete: false }
+    }
+
+    /// The same guidance turning onto each next leg as `turns` says.
+    pub fn with_turns(self, turns: Turns) -> Self {
+        Self { turns, ..self }
     }
 
     /// Nominal speed U (m/s).
@@ -182,7 +210,11 @@ impl Guidance {
         for (i, point) in out.iter_mut().enumerate() {
             ahead += crab(course, self.speed, &water).ground_speed * dt;
             let p;
-            (p, course) = self.path.point_ahead(here.segment, here.along.max(0.0), ahead);
+            let from = here.along.max(0.0);
+            (p, course) = match self.turns {
+                Turns::AtWaypoint => self.path.point_on_line(here.segment, from + ahead),
+                Turns::Ahead => self.path.point_ahead(here.segment, from, ahead),
+            };
             let heading = crab(course, self.speed, &water).heading;
             let (z, pitch) = glide(depth, self.path.depth, self.speed, dt * (i + 1) as f64);
             *point = RefPoint {
@@ -283,8 +315,8 @@ mod tests {
     }
 
     #[test]
-    fn references_advance_along_the_polyline_around_corners() {
-        let g = Guidance::new(l_path(), 2.0, &Remus100Params::default());
+    fn references_turn_ahead_along_the_polyline_around_corners() {
+        let g = Guidance::new(l_path(), 2.0, &Remus100Params::default()).with_turns(Turns::Ahead);
         let here = g.path().locate(0, &Vector2::new(98.0, 1.0));
         let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 3];
         g.fill_reference(&here, 50.0, &Vector3::zeros(), 1.0, &mut refs);
@@ -293,6 +325,19 @@ mod tests {
         assert!((refs[2].path_angle - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert_eq!(refs[1].eta_ref[2], 50.0);
         assert_eq!(refs[1].nu_ref[0], 2.0);
+    }
+
+    #[test]
+    fn references_run_straight_on_past_the_waypoint_until_the_switch() {
+        let g = Guidance::new(l_path(), 2.0, &Remus100Params::default());
+        let here = g.path().locate(0, &Vector2::new(98.0, 1.0));
+        let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 3];
+        g.fill_reference(&here, 50.0, &Vector3::zeros(), 1.0, &mut refs);
+        for (i, r) in refs.iter().enumerate() {
+            let north = 98.0 + 2.0 * (i + 1) as f64;
+            assert!((r.eta_ref[0] - north).abs() < 1e-12 && r.eta_ref[1].abs() < 1e-12, "{i}: {:?}", r.eta_ref);
+            assert_eq!((r.path_angle, r.eta_ref[5]), (0.0, 0.0), "{i}: the first leg's course");
+        }
     }
 
     #[test]

@@ -64,7 +64,8 @@ impl MissionConfig {
         let s = &self.scenario;
         let waypoints: Vec<_> = s.waypoints_en.iter().map(|p| (p[0], p[1])).collect();
         let params = NominalModel::default().model().params().clone();
-        Ok(Guidance::new(Path::from_east_north(&waypoints, s.depth_m)?, self.speed, &params))
+        let guidance = Guidance::new(Path::from_east_north(&waypoints, s.depth_m)?, self.speed, &params);
+        Ok(guidance.with_turns(s.controller.turns))
     }
 
     /// The simulator stage: true plant (the nominal parameters as `[plant]` scales them, the

@@ -9,6 +9,7 @@
 
 use std::f64::consts::PI;
 
+use eddy_guidance::Turns;
 use eddy_model::settings::{range_of, Key, OutOfRange};
 use eddy_model::{ActuatorDynamics, PlantFactors};
 use eddy_mpc::{CurrentEstimation, MpcConfig};
@@ -372,11 +373,13 @@ pub struct ControllerSettings {
     pub velocity: Option<VelocitySource>,
     /// Nominal speed U of the guidance through the water (m/s).
     pub speed_m_s: f64,
+    /// Where the reference turns onto the next leg: `"at-waypoint"` (default) or `"ahead"`.
+    pub turns: Turns,
 }
 
 impl Default for ControllerSettings {
     fn default() -> Self {
-        Self { velocity: None, speed_m_s: DEFAULT_SPEED }
+        Self { velocity: None, speed_m_s: DEFAULT_SPEED, turns: Turns::default() }
     }
 }
 
@@ -389,6 +392,11 @@ impl ControllerSettings {
             "one of those; unset: water-track with an observer, through-water for mpc",
         ),
         Key::new("speed_m_s", "m/s, the guidance's speed", "greater than 0, at most 3 m/s"),
+        Key::new(
+            "turns",
+            "\"at-waypoint\" (turn after the switch) | \"ahead\" (round the corner within the horizon)",
+            "one of those",
+        ),
     ];
 }
 
