@@ -57,6 +57,18 @@ pub enum Jacobian {
     FiniteDifferences,
 }
 
+/// Which solver takes the condensed QP of each SQP iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum QpSolver {
+    /// clarabel (default): a general conic interior-point solver, one solver object updated in
+    /// place; it allocates once per solve (its timers).
+    Clarabel,
+    /// A dense Mehrotra predictor-corrector interior-point solver on the n × n normal
+    /// equations, written for this problem; allocates nothing per solve.
+    Dense,
+}
+
 /// The frame in which the prediction holds d̂ constant over the horizon (Eq. 11).
 ///
 /// d̂ is an earth-frame acceleration, but in a current most of it is the nominal model's reaction
@@ -187,6 +199,9 @@ pub struct MpcConfig {
     /// How the tracking errors are linearised. Default `Analytic`, several times faster than
     /// the finite differences (docs/departures.md, 1.8); the paper does not say.
     pub jacobian: Jacobian,
+    /// The QP solver. Default `Clarabel`; `Dense` allocates nothing per cycle
+    /// (docs/results.md, 2.1, for its time and results against clarabel).
+    pub qp_solver: QpSolver,
     /// Length of each move in prediction steps, `n_c` entries. Default [3, 3, 4, 4, 5]: the
     /// moves start at 0, 0.6, 1.2, 2.0 and 2.8 s and cover the 4 s horizon, so the open-loop
     /// unstable yaw (≈ +1 s⁻¹) is never predicted for more than 1 s on a held input.
@@ -257,6 +272,7 @@ impl Default for MpcConfig {
             pred_substeps: 2,
             linearise_substeps: 2,
             jacobian: Jacobian::Analytic,
+            qp_solver: QpSolver::Clarabel,
             move_blocks: vec![3, 3, 4, 4, 5],
             linearise_threads: 1,
             prediction: Prediction::CurrentEstimate,
@@ -341,6 +357,7 @@ impl MpcConfig {
         Key::new("pred_substeps", "RK4 sub-steps per prediction step", ">= 1"),
         Key::new("linearise_substeps", "RK4 sub-steps of the linearisation", "1 to pred_substeps"),
         Key::new("jacobian", "\"analytic\" | \"finite-differences\"", "one of those"),
+        Key::new("qp_solver", "\"clarabel\" | \"dense\"", "one of those"),
         Key::new(
             "move_blocks",
             "prediction steps per move",

@@ -23,6 +23,7 @@ mod condense;
 mod config;
 mod cost;
 pub mod current;
+mod dense_qp;
 mod horizon;
 mod plan;
 mod prediction;
@@ -38,7 +39,7 @@ use nalgebra::{Vector3, Vector6};
 pub use eddy_guidance::RefPoint;
 
 pub use allocations::CountingAllocator;
-pub use config::{DisturbanceFrame, Jacobian, MpcConfig, MpcConfigError, Prediction, SoftLimits, SqpMode};
+pub use config::{DisturbanceFrame, Jacobian, MpcConfig, MpcConfigError, Prediction, QpSolver, SoftLimits, SqpMode};
 pub use current::{CurrentEstimation, CurrentEstimator, FalFeedback, ObserverResponse};
 pub use sqp::Mpc;
 pub use weights::{body_disturbance, q_v, r_weight, AdaptiveWeights, R_DOF};

@@ -15,14 +15,40 @@ use clarabel::solver::{
 };
 
 use crate::condense::QpData;
+use crate::config::QpSolver;
+use crate::dense_qp::DenseQp;
 
 /// Why a QP gave no step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum QpFailure {
-    /// clarabel was stopped at the cycle's deadline.
+    /// The solver was stopped at the cycle's deadline.
     TimeLimit,
-    /// Any other clarabel status, or a non-finite solution.
+    /// Any other solver status, or a non-finite solution.
     Failed,
+}
+
+/// The solver `MpcConfig::qp_solver` names, built once for the QP's shape.
+pub(crate) enum Solver {
+    Clarabel(Box<Qp>),
+    Dense(Box<DenseQp>),
+}
+
+impl Solver {
+    pub(crate) fn new(kind: QpSolver, data: &QpData) -> Self {
+        match kind {
+            QpSolver::Clarabel => Self::Clarabel(Box::new(Qp::new(data))),
+            QpSolver::Dense => Self::Dense(Box::new(DenseQp::new(data.n, data.m))),
+        }
+    }
+
+    /// Solves `data`, stopping at the deadline (the cycle's time budget) if any; the primal
+    /// solution [δz; s] on success.
+    pub(crate) fn solve(&mut self, data: &QpData, deadline: Option<Instant>) -> Result<&[f64], QpFailure> {
+        match self {
+            Self::Clarabel(qp) => qp.solve(data, deadline),
+            Self::Dense(qp) => qp.solve(data, deadline),
+        }
+    }
 }
 
 /// A fixed CSC pattern over a dense row-major matrix.
@@ -75,6 +101,20 @@ pub(crate) struct Qp {
 impl Qp {
     /// The solver for QPs shaped like `data` (whose constant rows must be set).
     pub(crate) fn new(data: &QpData) -> Self {
+        Self::with_settings(data, settings())
+    }
+
+    /// With clarabel's tolerances tightened to 1e-12 and iterative refinement on: the reference
+    /// the dense solver is tested against.
+    #[cfg(test)]
+    pub(crate) fn precise(data: &QpData) -> Self {
+        let mut s = settings();
+        (s.tol_gap_abs, s.tol_gap_rel, s.tol_feas, s.tol_ktratio) = (1e-12, 1e-12, 1e-12, 1e-10);
+        (s.iterative_refinement_enable, s.max_iter) = (true, 400);
+        Self::with_settings(data, s)
+    }
+
+    fn with_settings(data: &QpData, settings: DefaultSettings<f64>) -> Self {
         let (p_mask, a_mask) = data.masks();
         let p_pattern = Pattern::new(&p_mask, data.n, data.n);
         let a_pattern = Pattern::new(&a_mask, data.m, data.n);
@@ -88,7 +128,7 @@ impl Qp {
             &a_pattern.matrix(data.m, data.n, &a0),
             &vec![1.0; data.m],
             &[NonnegativeConeT(data.m)],
-            settings(),
+            settings,
         )
         .expect("the QP layout is consistent by construction");
         let (deadline, epoch) = (Arc::new(AtomicU64::new(u64::MAX)), Instant::now());

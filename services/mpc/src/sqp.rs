@@ -1,6 +1,6 @@
 //! The SQP loop: from the previous plan shifted by one control period, Gauss-Newton steps on the
 //! condensed problem (Jacobians of the horizon simulation, analytic or by finite differences),
-//! each QP solved by clarabel, each step accepted by a backtracking line search on the cost with its slack
+//! each QP solved by clarabel or the dense interior-point solver (`qp_solver`), each step accepted by a backtracking line search on the cost with its slack
 //! penalties; when no step length along the Gauss-Newton step lowers the cost, the step is
 //! recomputed with growing Levenberg-Marquardt damping.
 
@@ -14,7 +14,7 @@ use crate::cost::{Weights, N_ERR};
 use crate::horizon::{in_parallel, Candidate, Problem};
 use crate::plan::Moves;
 use crate::prediction::{Predictor, Sensitivities};
-use crate::qp::{Qp, QpFailure};
+use crate::qp::{QpFailure, Solver};
 use crate::weights::{body_disturbance, q_v, r_weight};
 use crate::{MpcInput, MpcOutput, MpcStatus, PhaseTimes, Work};
 
@@ -35,7 +35,7 @@ pub struct Mpc {
     moves: Moves,
     predictor: Predictor,
     qp_data: QpData,
-    qp: Qp,
+    qp: Solver,
     /// The accepted candidate: the plan the SQP steps from, and at the end the cycle's plan.
     accepted: Candidate,
     /// The accepted plan on the linearisation's grid, when that is coarser than the cost's.
@@ -68,7 +68,7 @@ impl Mpc {
         let moves = Moves::new(&config);
         let predictor = Predictor::new(nominal, &config);
         let qp_data = QpData::new(&moves);
-        let qp = Qp::new(&qp_data);
+        let qp = Solver::new(config.qp_solver, &qp_data);
         Ok(Self {
             moves,
             predictor,
@@ -239,7 +239,7 @@ struct Parts<'a> {
     /// The end of the cycle's time budget, if it has one.
     deadline: Option<Instant>,
     qp_data: &'a mut QpData,
-    qp: &'a mut Qp,
+    qp: &'a mut Solver,
     accepted: &'a mut Candidate,
     coarse: &'a mut Candidate,
     scratch: &'a mut [Candidate],
