@@ -668,6 +668,7 @@ mod tests {
         assert_eq!(s.observer.beta, [4.5, 6.75, 3.375]);
         assert_eq!(s.controller.velocity, Some(VelocitySource::WaterTrack));
         assert_eq!(s.mpc.linearise_substeps, 1);
+        assert_eq!(s.mpc.qp_solver, eddy_mpc::QpSolver::Clarabel);
     }
 
     #[test]
@@ -683,6 +684,8 @@ mod tests {
         assert!(kind.contains("tidal"), "{kind}");
         let velocity = err("[controller]\nvelocity = \"doppler\"\n");
         assert!(velocity.contains("doppler") && velocity.contains("through-water"), "{velocity}");
+        let solver = err("[mpc]\nqp_solver = \"osqp\"\n");
+        assert!(solver.starts_with("mpc.qp_solver = \"osqp\": ") && solver.contains("`dense`"), "{solver}");
         for bad in ["0", "3"] {
             let e = err(&format!("[mpc]\nlinearise_substeps = {bad}\n"));
             assert_eq!(e, format!("mpc.linearise_substeps = {bad}: must be 1 to pred_substeps"));
