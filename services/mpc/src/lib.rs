@@ -2,7 +2,7 @@
 //! code: the nominal REMUS 100 model with the observer's lumped disturbance as its prediction
 //! (Eq. 11), the cost of Eq. (12) with the disturbance-adaptive weights of Eqs. (13)–(14), the
 //! actuator constraints (15)–(16), Table 2's soft state limits, and a Gauss-Newton SQP whose
-//! condensed QPs clarabel solves.
+//! condensed QPs clarabel (default) or a dense interior-point solver solves.
 //!
 //! Ocean-current-adaptive prediction (default, [`Prediction::CurrentEstimate`]): [`current`]
 //! recovers the water velocity V̂_c that explains d̂, the prediction runs the nominal model in
@@ -16,7 +16,9 @@
 //! Allocation: every buffer is allocated in [`Mpc::new`]; a cycle allocates nothing itself
 //! (`tests/allocations.rs`, with [`CountingAllocator`]). clarabel's `solve` allocates once per
 //! call (it rebuilds a map of its internal timers), which cannot be avoided from outside; the
-//! solver object itself is built once and updated in place (docs/performance.md).
+//! solver object itself is built once and updated in place (docs/performance.md). With
+//! [`QpSolver::Dense`] (`dense_qp`, sized at construction) a cycle after the first allocates
+//! nothing at all.
 
 mod allocations;
 mod condense;
@@ -84,7 +86,7 @@ pub struct PhaseTimes {
     pub linearise: Duration,
     /// Building the condensed QP.
     pub condense: Duration,
-    /// clarabel.
+    /// The QP solver ([`MpcConfig::qp_solver`]).
     pub qp: Duration,
     /// The rest of the cycle: the disturbance and sub-step set-up, the weights, the plan's
     /// storage. With the four phases, the cycle's wall time.
