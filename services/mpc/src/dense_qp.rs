@@ -226,12 +226,12 @@ impl DenseQp {
         }
         // Aᵀz in rhs, then rd = P x + q + Aᵀz.
         self.rhs.fill(0.0);
-        let z = &self.z;
-        for i in 0..self.m {
+        for (i, &zi) in self.z.iter().enumerate() {
             for &j in &self.cols[self.row_start[i]..self.row_start[i + 1]] {
-                self.rhs[j] += data.a[i * n + j] * z[i];
+                self.rhs[j] += data.a[i * n + j] * zi;
             }
         }
+        let z = &self.z;
         let atz_norm = self.rhs.iter().fold(0f64, |m, v| m.max(v.abs()));
         let (mut rd_norm, mut px_norm, mut q_norm, mut xpx, mut qx) = (0f64, 0f64, 0f64, 0.0, 0.0);
         for i in 0..n {
