@@ -31,6 +31,7 @@ const TOL_REDUCED: f64 = 1e-6;
 /// Fraction of the step to the boundary of the positive orthant that is taken.
 const STEP_TO_BOUNDARY: f64 = 0.99;
 
+#[derive(Default)]
 pub(crate) struct DenseQp {
     n: usize,
     m: usize,
@@ -55,8 +56,6 @@ pub(crate) struct DenseQp {
     rp: Vec<f64>,
     /// The complementarity right-hand side of the Newton step (m).
     rc: Vec<f64>,
-    /// The affine step's ds ∘ dz, for the corrector (m).
-    cross: Vec<f64>,
     /// Scratch of length n and m.
     rhs: Vec<f64>,
     tmp: Vec<f64>,
@@ -65,28 +64,17 @@ pub(crate) struct DenseQp {
 impl DenseQp {
     /// The solver for QPs of `n` variables and `m` inequality rows.
     pub(crate) fn new(n: usize, m: usize) -> Self {
-        Self {
-            n,
-            m,
-            p: vec![0.0; n * n],
-            q: vec![0.0; n],
-            h: vec![0.0; n * n],
-            cols: vec![0; m * n],
-            row_start: vec![0; m + 1],
-            x: vec![0.0; n],
-            x_last: vec![0.0; n],
-            s: vec![0.0; m],
-            z: vec![0.0; m],
-            dx: vec![0.0; n],
-            ds: vec![0.0; m],
-            dz: vec![0.0; m],
-            rd: vec![0.0; n],
-            rp: vec![0.0; m],
-            rc: vec![0.0; m],
-            cross: vec![0.0; m],
-            rhs: vec![0.0; n],
-            tmp: vec![0.0; m],
+        let mut qp = Self { n, m, cols: vec![0; m * n], row_start: vec![0; m + 1], ..Self::default() };
+        for v in [&mut qp.p, &mut qp.h] {
+            v.resize(n * n, 0.0);
         }
+        for v in [&mut qp.q, &mut qp.x, &mut qp.x_last, &mut qp.dx, &mut qp.rd, &mut qp.rhs] {
+            v.resize(n, 0.0);
+        }
+        for v in [&mut qp.s, &mut qp.z, &mut qp.ds, &mut qp.dz, &mut qp.rp, &mut qp.rc, &mut qp.tmp] {
+            v.resize(m, 0.0);
+        }
+        qp
     }
 
     /// Solves `data`, checking `deadline` (the cycle's time budget) before each iteration;
@@ -273,8 +261,7 @@ impl DenseQp {
         let sigma = (mu_aff / mu).clamp(0.0, 1.0).powi(3);
         // Corrector: rc = s ∘ z + Δs_aff ∘ Δz_aff − σ μ.
         for i in 0..self.m {
-            self.cross[i] = self.ds[i] * self.dz[i];
-            self.rc[i] = self.s[i] * self.z[i] + self.cross[i] - sigma * mu;
+            self.rc[i] = self.s[i] * self.z[i] + self.ds[i] * self.dz[i] - sigma * mu;
         }
         self.newton_step(data);
         let alpha = STEP_TO_BOUNDARY * self.step_length();
