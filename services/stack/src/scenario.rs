@@ -685,7 +685,8 @@ mod tests {
         let velocity = err("[controller]\nvelocity = \"doppler\"\n");
         assert!(velocity.contains("doppler") && velocity.contains("through-water"), "{velocity}");
         let solver = err("[mpc]\nqp_solver = \"osqp\"\n");
-        assert!(solver.starts_with("mpc.qp_solver = \"osqp\": ") && solver.contains("`dense`"), "{solver}");
+        let expected = "mpc.qp_solver = \"osqp\": unknown variant `osqp`, expected `clarabel` or `dense` (line 1)";
+        assert_eq!(solver, format!("scenario file: {expected}"));
         for bad in ["0", "3"] {
             let e = err(&format!("[mpc]\nlinearise_substeps = {bad}\n"));
             assert_eq!(e, format!("mpc.linearise_substeps = {bad}: must be 1 to pred_substeps"));
