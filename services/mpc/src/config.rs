@@ -61,11 +61,12 @@ pub enum Jacobian {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum QpSolver {
-    /// clarabel (default): a general conic interior-point solver, one solver object updated in
-    /// place; it allocates once per solve (its timers).
+    /// clarabel: a general conic interior-point solver, one solver object updated in place;
+    /// it allocates once per solve (its timers).
     Clarabel,
     /// A dense Mehrotra predictor-corrector interior-point solver on the n × n normal
-    /// equations, written for this problem; allocates nothing per solve.
+    /// equations, written for this problem (default): faster than clarabel here, the 9 paper
+    /// missions within 0.05 % of its RMSE, and it allocates nothing per solve.
     Dense,
 }
 
@@ -199,8 +200,8 @@ pub struct MpcConfig {
     /// How the tracking errors are linearised. Default `Analytic`, several times faster than
     /// the finite differences (docs/departures.md, 1.8); the paper does not say.
     pub jacobian: Jacobian,
-    /// The QP solver. Default `Clarabel`; `Dense` allocates nothing per cycle
-    /// (docs/results.md, 2.1, for its time and results against clarabel).
+    /// The QP solver. Default `Dense`, which allocates nothing per cycle; `Clarabel` the
+    /// general solver (docs/results.md, 2.1, for their times and results).
     pub qp_solver: QpSolver,
     /// Length of each move in prediction steps, `n_c` entries. Default [3, 3, 4, 4, 5]: the
     /// moves start at 0, 0.6, 1.2, 2.0 and 2.8 s and cover the 4 s horizon, so the open-loop
@@ -272,7 +273,7 @@ impl Default for MpcConfig {
             pred_substeps: 2,
             linearise_substeps: 2,
             jacobian: Jacobian::Analytic,
-            qp_solver: QpSolver::Clarabel,
+            qp_solver: QpSolver::Dense,
             move_blocks: vec![3, 3, 4, 4, 5],
             linearise_threads: 1,
             prediction: Prediction::CurrentEstimate,

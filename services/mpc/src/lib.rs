@@ -2,7 +2,7 @@
 //! code: the nominal REMUS 100 model with the observer's lumped disturbance as its prediction
 //! (Eq. 11), the cost of Eq. (12) with the disturbance-adaptive weights of Eqs. (13)–(14), the
 //! actuator constraints (15)–(16), Table 2's soft state limits, and a Gauss-Newton SQP whose
-//! condensed QPs clarabel (default) or a dense interior-point solver solves.
+//! condensed QPs a dense interior-point solver (default) or clarabel solves.
 //!
 //! Ocean-current-adaptive prediction (default, [`Prediction::CurrentEstimate`]): [`current`]
 //! recovers the water velocity V̂_c that explains d̂, the prediction runs the nominal model in
@@ -13,12 +13,11 @@
 //! after the last move. [`MpcConfig::default`] has Table 2's values; see `config` for the options
 //! beyond the paper and [`MpcConfig::paper`] for the paper's exact layout.
 //!
-//! Allocation: every buffer is allocated in [`Mpc::new`]; a cycle allocates nothing itself
-//! (`tests/allocations.rs`, with [`CountingAllocator`]). clarabel's `solve` allocates once per
-//! call (it rebuilds a map of its internal timers), which cannot be avoided from outside; the
-//! solver object itself is built once and updated in place (docs/performance.md). With
+//! Allocation: every buffer is allocated in [`Mpc::new`]; with the default
 //! [`QpSolver::Dense`] (`dense_qp`, sized at construction) a cycle after the first allocates
-//! nothing at all.
+//! nothing at all (`tests/allocations.rs`, with [`CountingAllocator`]). clarabel's `solve`
+//! allocates once per call (it rebuilds a map of its internal timers), which cannot be avoided
+//! from outside; its solver object is built once and updated in place (docs/performance.md).
 
 mod allocations;
 mod condense;

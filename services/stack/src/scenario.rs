@@ -668,7 +668,7 @@ mod tests {
         assert_eq!(s.observer.beta, [4.5, 6.75, 3.375]);
         assert_eq!(s.controller.velocity, Some(VelocitySource::WaterTrack));
         assert_eq!(s.mpc.linearise_substeps, 1);
-        assert_eq!(s.mpc.qp_solver, eddy_mpc::QpSolver::Clarabel);
+        assert_eq!(s.mpc.qp_solver, eddy_mpc::QpSolver::Dense);
     }
 
     #[test]
