@@ -23,8 +23,10 @@ use crate::qp::QpFailure;
 
 /// Iteration limit: a solvable QP of this size converges in 10–25 iterations.
 const MAX_ITER: usize = 60;
-/// Relative tolerance of the primal and dual residuals and of the duality gap.
-const TOL: f64 = 1e-9;
+/// Relative tolerance of the primal and dual residuals and of the duality gap. Tight: the
+/// observer-less missions follow the QP's accuracy (docs/results.md, 2.1), and the extra
+/// iterations are cheap at this size.
+const TOL: f64 = 1e-11;
 /// The same, for a solve that stops (iteration limit, loss of positive definiteness) at an
 /// iterate this close: clarabel's `AlmostSolved`, which `qp` takes too.
 const TOL_REDUCED: f64 = 1e-6;
