@@ -66,7 +66,8 @@ pub enum QpSolver {
     Clarabel,
     /// A dense Mehrotra predictor-corrector interior-point solver on the n × n normal
     /// equations, written for this problem (default): faster than clarabel here, the 9 paper
-    /// missions within 0.05 % of its RMSE, and it allocates nothing per solve.
+    /// missions as clarabel flies them (docs/results.md, 2.1), and it allocates nothing per
+    /// solve.
     Dense,
 }
 
