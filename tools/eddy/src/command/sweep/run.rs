@@ -329,7 +329,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
                     }
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
-                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                // Workers that saw the interruption stop before the queue is empty: that is
+                // reported below, not taken for the end of the sweep.
+                Err(mpsc::RecvTimeoutError::Disconnected) if !interrupted.load(Ordering::SeqCst) => break,
+                Err(mpsc::RecvTimeoutError::Disconnected) => {}
             }
             if interrupted.load(Ordering::SeqCst) {
                 let _guard = commit_lock.lock().expect("commit lock");
