@@ -105,9 +105,9 @@ impl Path {
     pub fn point_ahead(&self, k: usize, along: f64, distance: f64) -> (Vector2<f64>, f64) {
         let (mut k, mut s) = (k, along + distance);
         loop {
-            let (a, dir, len) = self.segment(k);
+            let (_, _, len) = self.segment(k);
             if s <= len || k + 1 == self.segments() {
-                return (a + dir * s, dir[1].atan2(dir[0]));
+                return self.point_on_line(k, s);
             }
             s -= len;
             k += 1;
@@ -122,7 +122,7 @@ impl Path {
 pub enum Turns {
     /// At the waypoint: the reference runs straight on along the active leg until the vehicle
     /// crosses the waypoint's switching line, so each line is flown to its end and the turn
-    /// begins after the switch (`docs/departures.md`, 7).
+    /// begins after the switch (`docs/departures.md`, 6.1).
     #[default]
     AtWaypoint,
     /// Within the horizon: the reference follows the polyline round the corner, so the MPC

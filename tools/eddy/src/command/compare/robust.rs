@@ -43,8 +43,8 @@ const NOMINAL: Condition = Condition {
     overlay: "",
 };
 
-/// Issue 17's conditions (a)–(d), and (e) its white-noise levels. Under (b) and (c) Eq. (17) prices the plant's own drag, so
-/// that energies compare across conditions.
+/// Issue 17's conditions (a)–(d), and (e) its white-noise levels. Under (b) and (c) Eq. (17)
+/// prices the plant's own drag, so that energies compare across conditions.
 const CONDITIONS: [Condition; 5] = [
     Condition {
         id: "a",
