@@ -7,6 +7,7 @@
 //! miss a waypoint when a cross current pushes the vehicle off the path. The mission is complete
 //! when the vehicle passes the last waypoint that way.
 
+use eddy_model::kinematics::wrap_angle;
 use eddy_model::Remus100Params;
 use nalgebra::{Vector2, Vector3, Vector6};
 
@@ -141,6 +142,9 @@ pub struct Guidance {
     /// trade speed for roll (`docs/departures.md`, Section 6.1).
     roll: f64,
     turns: Turns,
+    /// The most the horizon's heading reference leads the vehicle's heading per second of lead
+    /// (rad/s); infinite: no bound (`docs/departures.md`, 6.1).
+    heading_ramp: f64,
     active: usize,
     complete: bool,
 }
@@ -149,12 +153,19 @@ impl Guidance {
     /// The guidance of `path` at `speed` for a vehicle of parameters `params`.
     pub fn new(path: Path, speed: f64, params: &Remus100Params) -> Self {
         let roll = params.trim_roll(-params.x_uu * speed * speed).unwrap_or(0.0);
-        Self { path, speed, roll, turns: Turns::default(), active: 0, complete: false }
+        Self { path, speed, roll, turns: Turns::default(), heading_ramp: f64::INFINITY, active: 0, complete: false }
     }
 
     /// The same guidance turning onto each next leg as `turns` says.
     pub fn with_turns(self, turns: Turns) -> Self {
         Self { turns, ..self }
+    }
+
+    /// The same guidance with the horizon's heading reference leading the vehicle's heading by at
+    /// most `rate` (rad/s) times the lead time: a turn asked of the MPC at a bounded rate, not
+    /// as a step (infinite: no bound).
+    pub fn with_heading_ramp(self, rate: f64) -> Self {
+        Self { heading_ramp: rate, ..self }
     }
 
     /// Nominal speed U (m/s).
@@ -188,10 +199,11 @@ impl Guidance {
         }
     }
 
-    /// Fills the horizon's references for a vehicle at `depth` (m) in the water's velocity
-    /// `current` (earth frame, m/s; zero: still water). Point i (1-based) lies i · dt of
-    /// progress ahead of the vehicle's projection on the path, on its course, at the trim roll,
-    /// heading with the crab angle of [`crab`], with ν_ref = [U, 0, …] through the water (the
+    /// Fills the horizon's references for a vehicle at `depth` (m) heading `heading` (rad) in the
+    /// water's velocity `current` (earth frame, m/s; zero: still water). Point i (1-based) lies
+    /// i · dt of progress ahead of the vehicle's projection on the path, on its course, at the
+    /// trim roll, heading with the crab angle of [`crab`] (at most the heading ramp times i · dt
+    /// from `heading`), with ν_ref = [U, 0, …] through the water (the
     /// MPC's velocity error is taken relative to the water it predicts with). Progress: at the
     /// ground speed made good along the path at the point before, so that the reference moves as
     /// fast as the vehicle can. Depth: from `depth` toward the path's at the glide angle of
@@ -200,6 +212,7 @@ impl Guidance {
         &self,
         here: &PathPosition,
         depth: f64,
+        heading: f64,
         current: &Vector3<f64>,
         dt: f64,
         out: &mut [RefPoint],
@@ -215,14 +228,25 @@ impl Guidance {
                 Turns::AtWaypoint => self.path.point_on_line(here.segment, from + ahead),
                 Turns::Ahead => self.path.point_ahead(here.segment, from, ahead),
             };
-            let heading = crab(course, self.speed, &water).heading;
-            let (z, pitch) = glide(depth, self.path.depth, self.speed, dt * (i + 1) as f64);
+            let lead = dt * (i + 1) as f64;
+            let heading = ramp(heading, crab(course, self.speed, &water).heading, self.heading_ramp * lead);
+            let (z, pitch) = glide(depth, self.path.depth, self.speed, lead);
             *point = RefPoint {
                 eta_ref: Vector6::new(p[0], p[1], z, self.roll, pitch, heading),
                 nu_ref,
                 path_angle: course,
             };
         }
+    }
+}
+
+/// The heading `to`, or the one at most `max` (rad) from `from` on the shorter way round.
+fn ramp(from: f64, to: f64, max: f64) -> f64 {
+    let turn = wrap_angle(to - from);
+    if turn.abs() <= max {
+        to
+    } else {
+        from + max.copysign(turn)
     }
 }
 
@@ -319,7 +343,7 @@ mod tests {
         let g = Guidance::new(l_path(), 2.0, &Remus100Params::default()).with_turns(Turns::Ahead);
         let here = g.path().locate(0, &Vector2::new(98.0, 1.0));
         let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 3];
-        g.fill_reference(&here, 50.0, &Vector3::zeros(), 1.0, &mut refs);
+        g.fill_reference(&here, 50.0, 0.0, &Vector3::zeros(), 1.0, &mut refs);
         assert!((refs[0].eta_ref[0] - 100.0).abs() < 1e-12 && refs[0].eta_ref[1].abs() < 1e-12);
         assert!((refs[2].eta_ref[0] - 100.0).abs() < 1e-12 && (refs[2].eta_ref[1] - 4.0).abs() < 1e-12);
         assert!((refs[2].path_angle - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
@@ -332,12 +356,33 @@ mod tests {
         let g = Guidance::new(l_path(), 2.0, &Remus100Params::default());
         let here = g.path().locate(0, &Vector2::new(98.0, 1.0));
         let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 3];
-        g.fill_reference(&here, 50.0, &Vector3::zeros(), 1.0, &mut refs);
+        g.fill_reference(&here, 50.0, 0.0, &Vector3::zeros(), 1.0, &mut refs);
         for (i, r) in refs.iter().enumerate() {
             let north = 98.0 + 2.0 * (i + 1) as f64;
             assert!((r.eta_ref[0] - north).abs() < 1e-12 && r.eta_ref[1].abs() < 1e-12, "{i}: {:?}", r.eta_ref);
             assert_eq!((r.path_angle, r.eta_ref[5]), (0.0, 0.0), "{i}: the first leg's course");
         }
+    }
+
+    #[test]
+    fn after_a_switch_the_heading_reference_ramps_from_the_vehicles_heading() {
+        let rate = 10f64.to_radians();
+        let g = Guidance::new(l_path(), 2.0, &Remus100Params::default()).with_heading_ramp(rate);
+        let mut g = g.clone();
+        let here = g.update(&Vector2::new(100.5, 0.0)); // past the corner: the leg toward east
+        assert_eq!(here.segment, 1);
+        let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 12];
+        g.fill_reference(&here, 50.0, 0.0, &Vector3::zeros(), 1.0, &mut refs);
+        for (i, r) in refs.iter().enumerate() {
+            let lead = (i + 1) as f64;
+            let expected = (rate * lead).min(std::f64::consts::FRAC_PI_2);
+            assert!((r.eta_ref[5] - expected).abs() < 1e-12, "{i}: {} against {expected}", r.eta_ref[5]);
+            assert!((r.path_angle - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{i}: the positions stay on the leg");
+        }
+        // Across ±π the ramp turns the short way: heading 170°, the leg's course −170°.
+        assert!((ramp(170f64.to_radians(), -170f64.to_radians(), rate) - 180f64.to_radians()).abs() < 1e-12);
+        // Within the ramp the leg's heading is taken as it is.
+        assert_eq!(ramp(0.1, 0.15, rate), 0.15);
     }
 
     #[test]

@@ -65,7 +65,7 @@ impl MissionConfig {
         let waypoints: Vec<_> = s.waypoints_en.iter().map(|p| (p[0], p[1])).collect();
         let params = NominalModel::default().model().params().clone();
         let guidance = Guidance::new(Path::from_east_north(&waypoints, s.depth_m)?, self.speed, &params);
-        Ok(guidance.with_turns(s.controller.turns))
+        Ok(guidance.with_turns(s.controller.turns).with_heading_ramp(s.controller.heading_ramp_deg_s.to_radians()))
     }
 
     /// The simulator stage: true plant (the nominal parameters as `[plant]` scales them, the

@@ -375,11 +375,14 @@ pub struct ControllerSettings {
     pub speed_m_s: f64,
     /// Where the reference turns onto the next leg: `"at-waypoint"` (default) or `"ahead"`.
     pub turns: Turns,
+    /// The most the horizon's heading reference leads the vehicle's heading per second of lead
+    /// (°/s): a turn is asked of the MPC as a ramp, not as a step; `inf`: no bound.
+    pub heading_ramp_deg_s: f64,
 }
 
 impl Default for ControllerSettings {
     fn default() -> Self {
-        Self { velocity: None, speed_m_s: DEFAULT_SPEED, turns: Turns::default() }
+        Self { velocity: None, speed_m_s: DEFAULT_SPEED, turns: Turns::default(), heading_ramp_deg_s: 8.0 }
     }
 }
 
@@ -396,6 +399,11 @@ impl ControllerSettings {
             "turns",
             "\"at-waypoint\" (turn after the switch) | \"ahead\" (round the corner within the horizon)",
             "one of those",
+        ),
+        Key::new(
+            "heading_ramp_deg_s",
+            "°/s, the heading reference's lead per second ahead; inf = none",
+            "greater than 0",
         ),
     ];
 }
@@ -577,6 +585,8 @@ impl Scenario {
         self.actuators.validate().map_err(|e| ScenarioError::out_of_range("actuators", e))?;
         let speed = self.controller.speed_m_s;
         check("controller", ControllerSettings::KEYS, "speed_m_s", speed > 0.0 && speed <= 3.0, speed)?;
+        let ramp = self.controller.heading_ramp_deg_s;
+        check("controller", ControllerSettings::KEYS, "heading_ramp_deg_s", ramp > 0.0, ramp)?;
         self.mpc.validate()?;
         self.observer.validate()?;
         self.estimator.validate()?;

@@ -87,7 +87,7 @@ pub fn closed_loop_solving(
         let d_hat = if exact { plant.disturbance(&nominal, current) } else { Vector6::zeros() };
         let v_c = estimator.update(&x, &plant.actuators(), &d_hat);
         let here = guidance.update(&Vector2::new(x.eta[0], x.eta[1]));
-        guidance.fill_reference(&here, x.eta[2], &v_c, mpc.config().pred_dt, &mut reference);
+        guidance.fill_reference(&here, x.eta[2], x.eta[5], &v_c, mpc.config().pred_dt, &mut reference);
         let input = MpcInput { x_hat: x, d_hat, current: v_c, actuators: plant.actuators(), reference: &reference };
         let out = solve(mpc, &input);
         plant.step(out.command, current);

@@ -107,7 +107,7 @@ impl ControllerStage {
             _ => x_hat,
         };
         let here = self.guidance.update(&Vector2::new(eta[0], eta[1]));
-        self.guidance.fill_reference(&here, eta[2], &current, self.mpc.config().pred_dt, &mut self.reference);
+        self.guidance.fill_reference(&here, eta[2], eta[5], &current, self.mpc.config().pred_dt, &mut self.reference);
         let output = self.mpc.solve(&MpcInput { x_hat, d_hat, current, actuators, reference: &self.reference });
         let t = output.times;
         let command = Command {
