@@ -42,7 +42,7 @@
 mod lag;
 
 use eddy_model::{Actuators, Remus100, State};
-use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3x4, Matrix4, Vector2, Vector3, Vector4, Vector6};
+use nalgebra::{Matrix2, Matrix3, Matrix3x2, Matrix3x4, Matrix4, SymmetricEigen, Vector2, Vector3, Vector4, Vector6};
 
 use eddy_model::settings::Key;
 use lag::Lag;
@@ -52,6 +52,8 @@ pub use lag::{FalFeedback, ObserverResponse};
 
 /// Forward-difference step of the Jacobian (m/s).
 const FD_STEP: f64 = 1e-4;
+/// QR sweeps the covariance's eigen-decomposition may take (nalgebra's default has no bound).
+const EIGEN_MAX_SWEEPS: usize = 200;
 
 /// Settings of the current estimator (a scenario's `[estimator]` table; keys and ranges in
 /// [`CurrentEstimation::KEYS`]).
@@ -236,11 +238,14 @@ impl CurrentEstimator {
         (s.iter().chain(covariance.iter()).all(|c| c.is_finite())).then_some((s, covariance))
     }
 
-    /// P with every eigenvalue of P₀^(-1/2) P P₀^(-1/2) at most 1: never less certain than the prior.
+    /// P with every eigenvalue of P₀^(-1/2) P P₀^(-1/2) at most 1: never less certain than the
+    /// prior; P itself if the decomposition does not converge in a bounded number of sweeps.
     fn capped_at_prior(&self, p: &Matrix4<f64>) -> Matrix4<f64> {
         let scale = Matrix4::from_diagonal(&self.prior_sqrt);
         let inv = Matrix4::from_diagonal(&self.prior_sqrt.map(|s| 1.0 / s));
-        let mut normalised = (inv * p * inv).symmetric_eigen();
+        let Some(mut normalised) = SymmetricEigen::try_new(inv * p * inv, f64::EPSILON, EIGEN_MAX_SWEEPS) else {
+            return *p;
+        };
         normalised.eigenvalues.apply(|l| *l = l.min(1.0));
         scale * normalised.recompose() * scale
     }

@@ -12,7 +12,7 @@
 
 use eddy_model::kinematics::nu_from_eta_dot;
 use eddy_model::{ActuatorLimits, ActuatorRamp, Actuators, Remus100, State};
-use nalgebra::{Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix6, Schur, Vector3, Vector6};
 
 use crate::config::{DisturbanceFrame, MpcConfig, Prediction};
 use crate::current::model_disturbance;
@@ -27,6 +27,10 @@ const STABLE_H_RHO: f64 = 2.0;
 const MAX_SUBSTEPS: u32 = 12;
 /// Velocity step of the stiffness estimate's finite differences (m/s, rad/s).
 const JAC_STEP: f64 = 1e-5;
+/// QR sweeps the Schur decomposition of the stiffness estimate may take: nalgebra's
+/// `complex_eigenvalues` sweeps without a bound and never returns for some matrices
+/// (docs/performance.md, 9).
+const SCHUR_MAX_SWEEPS: usize = 200;
 /// RK4's stage times as fractions of the step.
 const RK4_NODES: [f64; 4] = [0.0, 0.5, 0.5, 1.0];
 
@@ -124,7 +128,7 @@ impl Predictor {
         if !jac.iter().all(|v| v.is_finite()) {
             return 1;
         }
-        let rho = jac.complex_eigenvalues().iter().fold(0f64, |m, l| m.max(l.norm()));
+        let rho = spectral_radius(&jac);
         let needed = (self.dt * rho / STABLE_H_RHO).ceil();
         (needed.min(f64::from(MAX_SUBSTEPS)) as u32).max(1)
     }
@@ -199,6 +203,15 @@ fn rk4_combine(x: &State, k: &[State; 4], h: f64) -> State {
     }
 }
 
+/// ρ(A), the largest eigenvalue modulus, in a bounded number of sweeps; when they do not
+/// converge, the largest absolute row sum, an upper bound of ρ (more sub-steps, never fewer).
+fn spectral_radius(a: &Matrix6<f64>) -> f64 {
+    match Schur::try_new(*a, f64::EPSILON, SCHUR_MAX_SWEEPS) {
+        Some(schur) => schur.complex_eigenvalues().iter().fold(0f64, |m, l| m.max(l.norm())),
+        None => a.row_iter().map(|row| row.abs().sum()).fold(0f64, f64::max),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -251,5 +264,69 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// ∂ν̇/∂ν of an envelope run (current 1 m/s toward 15°, observer-less MPC) on which
+    /// nalgebra's unbounded `complex_eigenvalues` never returned, column by column.
+    const NON_CONVERGING: [f64; 36] = [
+        -0.2561670471148969,
+        -0.007169732672753642,
+        0.051963975272105396,
+        0.01816445608371353,
+        -0.0020025031707490704,
+        0.0035950432466028133,
+        0.03088533579650998,
+        -1.3271607298121975,
+        -0.11869310322656856,
+        -3.2046608854363607,
+        -0.0011692193055325845,
+        -7.463446338566389,
+        -0.1366462523862133,
+        0.11872730486250925,
+        -1.5153599691195527,
+        0.0,
+        7.5588784075620525,
+        -8.673617379884034e-14,
+        -0.000543436790706453,
+        -0.05597931501356498,
+        0.0020977332085422244,
+        -0.12759362175707167,
+        0.013880112376303542,
+        0.003039732084575072,
+        0.1342321756039877,
+        -5.239383770588856e-5,
+        0.9794347219708965,
+        -0.00012651405478791844,
+        -0.9817373256616658,
+        -0.11593160750946253,
+        -0.006117427048257794,
+        -0.9506021462893365,
+        6.961299923546709e-5,
+        3.7019090328938016,
+        0.11634751040600319,
+        -1.1482746996329967,
+    ];
+
+    #[test]
+    fn the_spectral_radius_returns_on_a_matrix_whose_schur_sweeps_do_not_converge() {
+        let a = Matrix6::from_column_slice(&NON_CONVERGING);
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || tx.send(spectral_radius(&a)));
+        let rho = rx.recv_timeout(std::time::Duration::from_secs(20)).expect("ρ returns, bounded");
+        // ρ of a real matrix is at least |trace| / n and at most any induced norm.
+        let row_sums = a.row_iter().map(|row| row.abs().sum()).fold(0f64, f64::max);
+        assert!(rho.is_finite() && rho >= a.trace().abs() / 6.0 && rho <= row_sums, "ρ = {rho}");
+    }
+
+    #[test]
+    fn the_spectral_radius_of_a_converging_matrix_is_its_largest_eigenvalue_modulus() {
+        // Eigenvalues −3 and −1 ± 2i: ρ = 3.
+        let mut a = Matrix6::zeros();
+        a[(0, 0)] = -3.0;
+        a[(1, 1)] = -1.0;
+        a[(1, 2)] = 2.0;
+        a[(2, 1)] = -2.0;
+        a[(2, 2)] = -1.0;
+        assert!((spectral_radius(&a) - 3.0).abs() < 1e-12);
     }
 }
