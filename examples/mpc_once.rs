@@ -23,7 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let here = guidance.update(&Vector2::new(x_hat.eta[0], x_hat.eta[1]));
     let mut reference = vec![RefPoint::default(); config.n_p];
-    guidance.fill_reference(&here, x_hat.eta[2], &Vector3::zeros(), config.pred_dt, &mut reference);
+    guidance.fill_reference(&here, x_hat.eta[2], x_hat.eta[5], &Vector3::zeros(), config.pred_dt, &mut reference);
 
     let out = mpc.solve(&MpcInput {
         x_hat,
