@@ -270,6 +270,8 @@ fn chart(
         .map_err(plot_error)?;
     chart
         .configure_mesh()
+        // Six labels: a wide number such as an energy in J still fits between its neighbours.
+        .x_labels(6)
         .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 14))
