@@ -13,9 +13,8 @@ use eddy_tests::{eddy, Run};
 use serde_json::Value;
 
 const MISSION: [&str; 4] = ["--scenario", "current30", "--duration", "200"];
-/// The mission of the cold-start test below (LESO-MPC): the vortex on the earlier 12 s
-/// horizon, the ground velocity, clarabel and a turn asked as a heading step (the defaults
-/// before the 4 s horizon, the water track, the dense QP and the heading ramp), whose plan
+/// The mission of the cold-start test below (LESO-MPC): the vortex on a 12 s horizon, the
+/// ground velocity, clarabel and turns asked as a heading step, settings under which the plan
 /// fails once in the first 200 s and is started again (the defaults have no cold start there).
 const COLD_START_MPC: &str = "[mpc]\nn_p = 60\nmove_blocks = [3, 6, 12, 18, 21]\nqp_solver = \"clarabel\"\n\
                               [controller]\nvelocity = \"measured\"\nheading_ramp_deg_s = inf\n";

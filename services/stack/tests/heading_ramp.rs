@@ -1,7 +1,7 @@
-//! current30's third corner (the 91° turn at about 481 s, from 81° onto −10°): asked as a step,
-//! the turn rolls the vehicle to 28° and pitches it ±17° for tens of seconds; with the default
-//! heading ramp (`[controller] heading_ramp_deg_s`) the MPC is asked the turn at a bounded lead
-//! and the pitch stays within a few degrees (`docs/departures.md`, 6.1).
+//! current30's third corner (the 91° turn onto leg 4): asked as a step, the hard turn's roll
+//! couples into pitch and the vehicle pitches by more than 10°; with the default heading ramp
+//! (`[controller] heading_ramp_deg_s`) the MPC is asked the turn at a bounded lead and the
+//! pitch stays within 6° (measured figures: `docs/departures.md`, 6.1).
 
 use eddy_stack::{ControllerKind, Mission, MissionConfig, Scenario};
 
