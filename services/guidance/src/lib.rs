@@ -367,8 +367,7 @@ mod tests {
     #[test]
     fn after_a_switch_the_heading_reference_ramps_from_the_vehicles_heading() {
         let rate = 10f64.to_radians();
-        let g = Guidance::new(l_path(), 2.0, &Remus100Params::default()).with_heading_ramp(rate);
-        let mut g = g.clone();
+        let mut g = Guidance::new(l_path(), 2.0, &Remus100Params::default()).with_heading_ramp(rate);
         let here = g.update(&Vector2::new(100.5, 0.0)); // past the corner: the leg toward east
         assert_eq!(here.segment, 1);
         let mut refs = vec![RefPoint { eta_ref: Vector6::zeros(), nu_ref: Vector6::zeros(), path_angle: 0.0 }; 12];
